@@ -16,9 +16,11 @@
 //! Each node reads and writes the same 19 slots within a step, so nodes update in parallel
 //! without races. Solid nodes are never visited: sweeps run over precomputed runs of fluid nodes.
 //! Even steps need no boundary treatment at all. Odd steps split the fluid into *inner runs*
-//! (every neighbour fluid, away from the x ends: vectorised, branch-free) and *edge nodes*
-//! (a wall link or a periodic x wrap: a scalar path with precomputed neighbour indices and a
-//! bitmask of wall links). Halfway bounce-back on a wall link is a redirection inside the node's
+//! (every neighbour fluid: vectorised, branch-free) and *edge nodes* (a wall link: a scalar path
+//! with precomputed slot indices). The periodic wrap along x stays in the vector path: the
+//! register holding x = 0 (or x = nx - 1) masks the lane whose link crosses the boundary out of
+//! the plain access and reads (writes) it at the other end of the row, so a periodic box has no
+//! edge nodes at all. Halfway bounce-back on a wall link is a redirection inside the node's
 //! own slots, with the moving-wall term -6 w_i rho_0 (c_i . u_wall), rho_0 = 1.
 
 use rayon::prelude::*;
@@ -220,7 +222,9 @@ impl<T: Real> Lattice<T> {
                                 nbr[i] = (a + nx * (b + ny * cc)) as u32;
                             }
                         }
-                        is_inner = wall == 0 && x > 0 && x + 1 < nx;
+                        // The periodic x wrap of the row ends is done inside the vector path
+                        // (`block_wrap`), so only walls make an edge node.
+                        is_inner = wall == 0;
                         if !is_inner {
                             let mut e = EdgeNode {
                                 node: node as u32,
@@ -666,6 +670,11 @@ enum Isa {
 }
 
 fn isa() -> Isa {
+    static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+    *ISA.get_or_init(detect_isa)
+}
+
+fn detect_isa() -> Isa {
     #[cfg(target_arch = "x86_64")]
     {
         if std::env::var_os("SQUEEZE_NO_AVX512").is_none()
@@ -797,81 +806,181 @@ impl<T: Real> Sweep<'_, T> {
         r: &Run,
         wide: &Consts<S>,
     ) {
-        {
-            let base = r.row as usize * self.nx;
-            let off = &self.row_off[r.row as usize];
-            let mut x = r.x0 as usize;
-            let end = r.x1 as usize;
-            // A partial register up to the next register boundary (so the vector accesses of the
-            // directions with c_x = 0, and all even-step accesses, are aligned), whole registers,
-            // then a partial register for the rest: masked loads and stores, never a scalar loop.
-            let head = ((base + x).next_multiple_of(S::LANES) - base).min(end) - x;
-            // SAFETY: runs hold fluid nodes whose neighbours (odd and pull phases use inner runs
-            // only) are in range; see the module docs for why threads never share a slot.
-            if head > 0 {
-                unsafe { self.block::<S, P, FIELD, true>(base + x, head, off, wide) };
-                x += head;
+        let base = r.row as usize * self.nx;
+        let off = &self.row_off[r.row as usize];
+        let len = self.len;
+        let (f, g) = (self.ptrs.f, self.ptrs.g);
+        // Where population i of the row's node x = 0 is read from and written to; node x adds x.
+        // Array q is read and written at the same place (x + c_q) on odd steps, so each step
+        // touches one slot per node and direction. (Pointers are formed with wrapping
+        // arithmetic: x = 0 of the first row, shifted by c_x = -1, lies before the array.)
+        let at = |p: *mut T, q: usize, shift: isize| {
+            p.wrapping_offset((q * len + base) as isize + shift)
+        };
+        let src: [*mut T; Q] = std::array::from_fn(|i| {
+            let o = opposite(i);
+            match P {
+                EVEN => at(f, i, 0),
+                ODD => at(f, o, off[o]),
+                _ => at(f, i, off[o]),
             }
-            while x + S::LANES <= end {
-                unsafe { self.block::<S, P, FIELD, false>(base + x, S::LANES, off, wide) };
-                x += S::LANES;
+        });
+        let dst: [*mut T; Q] = std::array::from_fn(|i| match P {
+            EVEN => at(f, opposite(i), 0),
+            ODD => at(f, i, off[i]),
+            _ => at(g, i, 0),
+        });
+        let force = self.ptrs.force.wrapping_add(base);
+        let mut x = r.x0 as usize;
+        let end = r.x1 as usize;
+        // A partial register up to the next register boundary (so the vector accesses of the
+        // directions with c_x = 0, and all even-step accesses, are aligned), whole registers,
+        // then a partial register for the rest: masked loads and stores, never a scalar loop.
+        // On odd (and pull) steps a run that starts at x = 0 or ends at x = nx reaches across
+        // the periodic x boundary: its first or last register goes through `block_wrap`.
+        let wrap_lo = P != EVEN && x == 0;
+        let wrap_hi = P != EVEN && end == self.nx;
+        // SAFETY: runs hold fluid nodes whose neighbours (odd and pull phases use inner runs
+        // only) are in range; see the module docs for why threads never share a slot.
+        let aligned_end = |x: usize| (base + x).next_multiple_of(S::LANES) - base;
+        // The incoming populations that cross the periodic boundary, read (one scalar each)
+        // before this row stores anything: a scalar load issued behind the row's vector stores
+        // stalls on false 4 KiB address aliasing with them.
+        let mut wrap_in = [T::default(); Q];
+        if wrap_lo || wrap_hi {
+            let nx = self.nx as isize;
+            for (i, w) in wrap_in.iter_mut().enumerate() {
+                let cx = C[opposite(i)][0];
+                if wrap_lo && cx < 0 {
+                    *w = unsafe { *src[i].wrapping_add(x).wrapping_offset(nx) };
+                }
+                if wrap_hi && cx > 0 {
+                    *w = unsafe { *src[i].wrapping_add(end - 1).wrapping_offset(-nx) };
+                }
             }
-            if x < end {
-                unsafe { self.block::<S, P, FIELD, true>(base + x, end - x, off, wide) };
+        }
+        if wrap_lo {
+            let n = (((base + x) / S::LANES + 1) * S::LANES - base - x).min(end - x);
+            let hi = wrap_hi && x + n == end;
+            unsafe {
+                self.block_wrap::<S, P, FIELD>(&src, &dst, &wrap_in, force, x, n, wide, true, hi)
+            };
+            x += n;
+            if x == end {
+                return;
             }
+        }
+        // Start of the register that holds x = nx - 1, when it needs the wrap.
+        let stop = if wrap_hi {
+            (((base + end - 1) / S::LANES * S::LANES).max(base + x)) - base
+        } else {
+            end
+        };
+        let head = aligned_end(x).min(stop) - x;
+        if head > 0 {
+            unsafe { block::<S, P, FIELD, true>(&src, &dst, force, len, x, head, wide) };
+            x += head;
+        }
+        while x + S::LANES <= stop {
+            unsafe { block::<S, P, FIELD, false>(&src, &dst, force, len, x, S::LANES, wide) };
+            x += S::LANES;
+        }
+        if x < stop {
+            unsafe { block::<S, P, FIELD, true>(&src, &dst, force, len, x, stop - x, wide) };
+            x = stop;
+        }
+        if wrap_hi {
+            unsafe {
+                self.block_wrap::<S, P, FIELD>(
+                    &src,
+                    &dst,
+                    &wrap_in,
+                    force,
+                    x,
+                    end - x,
+                    wide,
+                    false,
+                    true,
+                )
+            };
         }
     }
 
-    /// Loads, collides and stores the `S::LANES` consecutive nodes starting at `node`.
+    /// A register of `n` nodes from x whose first lane sits at x = 0 (`lo`) and/or whose last
+    /// lane sits at x = nx - 1 (`hi`), on an odd (or pull) step: the links that cross the
+    /// periodic x boundary are read from (and, on odd steps, written to) the other end of the
+    /// row, one lane each, and masked out of the plain vector access.
     #[inline(always)]
-    unsafe fn block<S: Simd<Scalar = T>, const P: u8, const FIELD: bool, const PARTIAL: bool>(
+    unsafe fn block_wrap<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
         &self,
-        node: usize,
+        src: &[*mut T; Q],
+        dst: &[*mut T; Q],
+        wrap_in: &[T; Q],
+        force: *const T,
+        x: usize,
         n: usize,
-        off: &[isize; Q],
         k: &Consts<S>,
+        lo: bool,
+        hi: bool,
     ) {
-        let load = |p: *const T| {
-            if PARTIAL {
-                S::load_partial(p, n)
-            } else {
-                S::load(p)
-            }
-        };
         let len = self.len;
-        let f = self.ptrs.f;
+        let nx = self.nx as isize;
+        let all = crate::simd::lanes_mask(n);
+        // Which end lanes of a register cross the boundary along a link with x-component cx,
+        // and the mask of the lanes that do not.
+        let masks = |cx: i32| -> (bool, bool, u32) {
+            let l = lo && cx < 0;
+            let h = hi && cx > 0;
+            let mut m = all;
+            if l {
+                m &= !1;
+            }
+            if h {
+                m &= !(1 << (n - 1));
+            }
+            (l, h, m)
+        };
         let zero = S::splat(T::default());
         let mut v = [zero; Q];
         for (i, vi) in v.iter_mut().enumerate() {
-            let src = match P {
-                EVEN => f.add(i * len + node),
-                ODD => f.offset((opposite(i) * len + node) as isize + off[opposite(i)]),
-                _ => f.offset((i * len + node) as isize + off[opposite(i)]),
-            };
-            *vi = load(src);
+            // Incoming i comes from x - c_i = x + c_o.
+            let (l, h, m) = masks(C[opposite(i)][0]);
+            let p = src[i].wrapping_add(x);
+            let mut r = S::load_masked(p, m);
+            if l {
+                r = r.insert(0, wrap_in[i]);
+            }
+            if h {
+                r = r.insert(n - 1, wrap_in[i]);
+            }
+            *vi = r;
         }
         let mut extra = [zero; 3];
         if FIELD {
             for (a, e) in extra.iter_mut().enumerate() {
-                *e = load(self.ptrs.force.add(a * len + node));
+                *e = S::load_partial(force.wrapping_add(a * len + x), n);
             }
         }
         collide::<S, FIELD>(&mut v, &extra, k);
         for (i, vi) in v.iter().enumerate() {
-            let dst = match P {
-                EVEN => f.add(opposite(i) * len + node),
-                ODD => f.offset((i * len + node) as isize + off[i]),
-                _ => self.ptrs.g.add(i * len + node),
-            };
-            if PARTIAL {
-                vi.store_partial(dst, n);
+            let p = dst[i].wrapping_add(x);
+            if P == ODD {
+                let (l, h, m) = masks(C[i][0]);
+                vi.store_masked(p, m);
+                if l {
+                    vi.store_masked(p.wrapping_offset(nx), 1);
+                }
+                if h {
+                    // Lane n - 1 to p + n - 1 - nx.
+                    vi.store_masked(p.wrapping_offset(-nx), 1 << (n - 1));
+                }
             } else {
-                vi.store(dst);
+                vi.store_partial(p, n);
             }
         }
     }
 
-    /// The scalar path for nodes next to a wall or at the periodic x ends (odd or pull phase).
+    /// The scalar path for nodes next to a wall (odd or pull phase).
     #[inline(always)]
     unsafe fn edge_node(
         &self,
@@ -914,6 +1023,55 @@ impl<T: Real> Sweep<'_, T> {
     }
 }
 
+/// Loads, collides and stores the `n` (all `S::LANES` unless `PARTIAL`) consecutive nodes from
+/// x: population i comes from `src[i] + x` and goes to `dst[i] + x`.
+///
+/// # Safety
+/// The pointers plus x must address the run's slots (see `run_one`).
+#[inline(always)]
+unsafe fn block<S: Simd, const P: u8, const FIELD: bool, const PARTIAL: bool>(
+    src: &[*mut S::Scalar; Q],
+    dst: &[*mut S::Scalar; Q],
+    force: *const S::Scalar,
+    len: usize,
+    x: usize,
+    n: usize,
+    k: &Consts<S>,
+) {
+    let zero = S::splat(Default::default());
+    let mut v = [zero; Q];
+    for q in 0..Q {
+        let i = q;
+        let vi = &mut v[i];
+        *vi = if PARTIAL {
+            S::load_partial(src[i].wrapping_add(x), n)
+        } else {
+            S::load(src[i].wrapping_add(x))
+        };
+    }
+    let mut extra = [zero; 3];
+    if FIELD {
+        for (a, e) in extra.iter_mut().enumerate() {
+            let p = force.wrapping_add(a * len + x);
+            *e = if PARTIAL {
+                S::load_partial(p, n)
+            } else {
+                S::load(p)
+            };
+        }
+    }
+    collide::<S, FIELD>(&mut v, &extra, k);
+    for q in 0..Q {
+        let i = q;
+        let vi = &v[i];
+        if PARTIAL {
+            vi.store_partial(dst[i].wrapping_add(x), n);
+        } else {
+            vi.store(dst[i].wrapping_add(x));
+        }
+    }
+}
+
 /// A zero-initialised buffer whose first element sits on a 128-byte boundary.
 pub struct AlignedVec<T> {
     buf: Vec<T>,
@@ -924,11 +1082,34 @@ pub struct AlignedVec<T> {
 impl<T: Real> AlignedVec<T> {
     fn zeroed(len: usize) -> Self {
         let pad = 128 / std::mem::size_of::<T>();
+        // Zeroed allocation: large buffers come straight from mmap, untouched, so the advice
+        // below takes effect before the first write.
         let buf = vec![T::default(); len + pad];
         let addr = buf.as_ptr() as usize;
+        advise_huge_pages(addr, (len + pad) * std::mem::size_of::<T>());
         let start = (addr.next_multiple_of(128) - addr) / std::mem::size_of::<T>();
         AlignedVec { buf, start, len }
     }
+}
+
+/// Asks the kernel to back the 2 MiB-aligned interior of a buffer with transparent huge pages: an
+/// odd AA step touches 19 arrays in three z-planes at once, too many 4 KiB pages for the TLB.
+/// Advice only; ignored where unsupported.
+fn advise_huge_pages(addr: usize, bytes: usize) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = addr.next_multiple_of(HUGE);
+        let end = (addr + bytes) / HUGE * HUGE;
+        if std::env::var_os("SQUEEZE_NO_THP").is_none() && end > start {
+            // SAFETY: the range lies inside a live allocation; madvise changes no contents.
+            unsafe {
+                libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (addr, bytes);
 }
 
 impl<T> std::ops::Deref for AlignedVec<T> {

@@ -20,22 +20,49 @@ pub trait Simd: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     /// # Safety
     /// `p` must be valid for `LANES` writes, and the CPU must have the type's instruction set.
     unsafe fn store(self, p: *mut Self::Scalar);
+    /// Loads the lanes whose bit is set in `mask` and zeroes the rest. Masked-off lanes are not
+    /// read (so they may lie outside the allocation; form such pointers with `wrapping_*`).
+    ///
+    /// # Safety
+    /// `p + k` must be valid for reads for every lane k in `mask`, and the CPU must have the
+    /// type's instruction set.
+    unsafe fn load_masked(p: *const Self::Scalar, mask: u32) -> Self;
+    /// Stores the lanes whose bit is set in `mask`; masked-off lanes are not touched.
+    ///
+    /// # Safety
+    /// `p + k` must be valid for writes for every lane k in `mask`, and the CPU must have the
+    /// type's instruction set.
+    unsafe fn store_masked(self, p: *mut Self::Scalar, mask: u32);
     /// Loads the first `n` lanes (1 <= n <= LANES) and zeroes the rest.
     ///
     /// # Safety
-    /// `p` must be valid for `n` reads, and the CPU must have the type's instruction set.
-    unsafe fn load_partial(p: *const Self::Scalar, n: usize) -> Self;
+    /// As for [`Simd::load_masked`].
+    #[inline(always)]
+    unsafe fn load_partial(p: *const Self::Scalar, n: usize) -> Self {
+        Self::load_masked(p, lanes_mask(n))
+    }
     /// Stores the first `n` lanes.
     ///
     /// # Safety
-    /// `p` must be valid for `n` writes, and the CPU must have the type's instruction set.
-    unsafe fn store_partial(self, p: *mut Self::Scalar, n: usize);
+    /// As for [`Simd::store_masked`].
+    #[inline(always)]
+    unsafe fn store_partial(self, p: *mut Self::Scalar, n: usize) {
+        self.store_masked(p, lanes_mask(n))
+    }
+    /// `self` with lane `lane` replaced by `v`.
+    fn insert(self, lane: usize, v: Self::Scalar) -> Self;
     fn splat(v: Self::Scalar) -> Self;
     fn div(self, o: Self) -> Self;
     /// self * b + c (fused where the instruction set has it).
     fn mul_add(self, b: Self, c: Self) -> Self;
     /// c - self * b (fused where the instruction set has it).
     fn neg_mul_add(self, b: Self, c: Self) -> Self;
+}
+
+/// The mask of the first `n` lanes.
+#[inline(always)]
+pub fn lanes_mask(n: usize) -> u32 {
+    ((1u64 << n) - 1) as u32
 }
 
 macro_rules! scalar_simd {
@@ -52,12 +79,22 @@ macro_rules! scalar_simd {
                 *p = self
             }
             #[inline(always)]
-            unsafe fn load_partial(p: *const $t, _n: usize) -> Self {
-                *p
+            unsafe fn load_masked(p: *const $t, mask: u32) -> Self {
+                if mask & 1 != 0 {
+                    *p
+                } else {
+                    0.0
+                }
             }
             #[inline(always)]
-            unsafe fn store_partial(self, p: *mut $t, _n: usize) {
-                *p = self
+            unsafe fn store_masked(self, p: *mut $t, mask: u32) {
+                if mask & 1 != 0 {
+                    *p = self
+                }
+            }
+            #[inline(always)]
+            fn insert(self, _lane: usize, v: $t) -> Self {
+                v
             }
             #[inline(always)]
             fn splat(v: $t) -> Self {
@@ -87,59 +124,78 @@ mod x86 {
     use std::arch::x86_64::*;
     use std::ops::{Add, Mul, Sub};
 
-    // Lane masks for partial loads and stores.
+    // Lane masks for masked loads and stores, from a bit mask.
     #[inline(always)]
-    unsafe fn mask512(n: usize) -> u16 {
-        ((1u32 << n) - 1) as u16
+    unsafe fn mask256_64(m: u32) -> __m256i {
+        let bits = _mm256_setr_epi64x(1, 2, 4, 8);
+        _mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x(m as i64), bits), bits)
     }
     #[inline(always)]
-    unsafe fn mask256_64(n: usize) -> __m256i {
-        _mm256_cmpgt_epi64(_mm256_set1_epi64x(n as i64), _mm256_setr_epi64x(0, 1, 2, 3))
+    unsafe fn mask256_32(m: u32) -> __m256i {
+        let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(m as i32), bits), bits)
     }
     #[inline(always)]
-    unsafe fn mask256_32(n: usize) -> __m256i {
-        _mm256_cmpgt_epi32(
-            _mm256_set1_epi32(n as i32),
-            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+    unsafe fn ml512d(p: *const f64, m: u32) -> __m512d {
+        _mm512_maskz_loadu_pd(m as u8, p)
+    }
+    #[inline(always)]
+    unsafe fn ms512d(p: *mut f64, m: u32, v: __m512d) {
+        _mm512_mask_storeu_pd(p, m as u8, v)
+    }
+    #[inline(always)]
+    unsafe fn in512d(v: __m512d, lane: usize, x: f64) -> __m512d {
+        _mm512_mask_mov_pd(v, 1u8 << lane, _mm512_set1_pd(x))
+    }
+    #[inline(always)]
+    unsafe fn ml512s(p: *const f32, m: u32) -> __m512 {
+        _mm512_maskz_loadu_ps(m as u16, p)
+    }
+    #[inline(always)]
+    unsafe fn ms512s(p: *mut f32, m: u32, v: __m512) {
+        _mm512_mask_storeu_ps(p, m as u16, v)
+    }
+    #[inline(always)]
+    unsafe fn in512s(v: __m512, lane: usize, x: f32) -> __m512 {
+        _mm512_mask_mov_ps(v, 1u16 << lane, _mm512_set1_ps(x))
+    }
+    #[inline(always)]
+    unsafe fn ml256d(p: *const f64, m: u32) -> __m256d {
+        _mm256_maskload_pd(p, mask256_64(m))
+    }
+    #[inline(always)]
+    unsafe fn ms256d(p: *mut f64, m: u32, v: __m256d) {
+        _mm256_maskstore_pd(p, mask256_64(m), v)
+    }
+    #[inline(always)]
+    unsafe fn in256d(v: __m256d, lane: usize, x: f64) -> __m256d {
+        _mm256_blendv_pd(
+            v,
+            _mm256_set1_pd(x),
+            _mm256_castsi256_pd(mask256_64(1 << lane)),
         )
     }
     #[inline(always)]
-    unsafe fn pl512d(p: *const f64, n: usize) -> __m512d {
-        _mm512_maskz_loadu_pd(mask512(n) as u8, p)
+    unsafe fn ml256s(p: *const f32, m: u32) -> __m256 {
+        _mm256_maskload_ps(p, mask256_32(m))
     }
     #[inline(always)]
-    unsafe fn ps512d(p: *mut f64, n: usize, v: __m512d) {
-        _mm512_mask_storeu_pd(p, mask512(n) as u8, v)
+    unsafe fn ms256s(p: *mut f32, m: u32, v: __m256) {
+        _mm256_maskstore_ps(p, mask256_32(m), v)
     }
     #[inline(always)]
-    unsafe fn pl512s(p: *const f32, n: usize) -> __m512 {
-        _mm512_maskz_loadu_ps(mask512(n), p)
-    }
-    #[inline(always)]
-    unsafe fn ps512s(p: *mut f32, n: usize, v: __m512) {
-        _mm512_mask_storeu_ps(p, mask512(n), v)
-    }
-    #[inline(always)]
-    unsafe fn pl256d(p: *const f64, n: usize) -> __m256d {
-        _mm256_maskload_pd(p, mask256_64(n))
-    }
-    #[inline(always)]
-    unsafe fn ps256d(p: *mut f64, n: usize, v: __m256d) {
-        _mm256_maskstore_pd(p, mask256_64(n), v)
-    }
-    #[inline(always)]
-    unsafe fn pl256s(p: *const f32, n: usize) -> __m256 {
-        _mm256_maskload_ps(p, mask256_32(n))
-    }
-    #[inline(always)]
-    unsafe fn ps256s(p: *mut f32, n: usize, v: __m256) {
-        _mm256_maskstore_ps(p, mask256_32(n), v)
+    unsafe fn in256s(v: __m256, lane: usize, x: f32) -> __m256 {
+        _mm256_blendv_ps(
+            v,
+            _mm256_set1_ps(x),
+            _mm256_castsi256_ps(mask256_32(1 << lane)),
+        )
     }
 
     macro_rules! vector {
         ($name:ident, $reg:ty, $t:ty, $lanes:expr, $load:ident, $store:ident, $set1:ident,
          $add:ident, $sub:ident, $mul:ident, $div:ident, $fmadd:ident, $fnmadd:ident,
-         $pload:ident, $pstore:ident) => {
+         $mload:ident, $mstore:ident, $insert:ident) => {
             #[derive(Clone, Copy)]
             pub struct $name(pub $reg);
 
@@ -178,12 +234,16 @@ mod x86 {
                     $store(p, self.0)
                 }
                 #[inline(always)]
-                unsafe fn load_partial(p: *const $t, n: usize) -> Self {
-                    $name($pload(p, n))
+                unsafe fn load_masked(p: *const $t, mask: u32) -> Self {
+                    $name($mload(p, mask))
                 }
                 #[inline(always)]
-                unsafe fn store_partial(self, p: *mut $t, n: usize) {
-                    $pstore(p, n, self.0)
+                unsafe fn store_masked(self, p: *mut $t, mask: u32) {
+                    $mstore(p, mask, self.0)
+                }
+                #[inline(always)]
+                fn insert(self, lane: usize, v: $t) -> Self {
+                    unsafe { $name($insert(self.0, lane, v)) }
                 }
                 #[inline(always)]
                 fn splat(v: $t) -> Self {
@@ -219,8 +279,9 @@ mod x86 {
         _mm512_div_pd,
         _mm512_fmadd_pd,
         _mm512_fnmadd_pd,
-        pl512d,
-        ps512d
+        ml512d,
+        ms512d,
+        in512d
     );
     vector!(
         F32x16,
@@ -236,8 +297,9 @@ mod x86 {
         _mm512_div_ps,
         _mm512_fmadd_ps,
         _mm512_fnmadd_ps,
-        pl512s,
-        ps512s
+        ml512s,
+        ms512s,
+        in512s
     );
     vector!(
         F64x4,
@@ -253,8 +315,9 @@ mod x86 {
         _mm256_div_pd,
         _mm256_fmadd_pd,
         _mm256_fnmadd_pd,
-        pl256d,
-        ps256d
+        ml256d,
+        ms256d,
+        in256d
     );
     vector!(
         F32x8,
@@ -270,8 +333,9 @@ mod x86 {
         _mm256_div_ps,
         _mm256_fmadd_ps,
         _mm256_fnmadd_ps,
-        pl256s,
-        ps256s
+        ml256s,
+        ms256s,
+        in256s
     );
 }
 #[cfg(target_arch = "x86_64")]

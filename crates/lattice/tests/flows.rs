@@ -369,3 +369,56 @@ fn sparse_force_field_is_cleared_and_local() {
     // point force minus what the walls took back in two steps (none reaches them yet).
     assert!((p(&b) - p(&a) - 1e-3).abs() < 1e-12, "{}", p(&b) - p(&a));
 }
+
+/// A shear wave along x (u_z = U sin(2 pi x / N)) must decay exactly as the same wave along z
+/// (u_x = U sin(2 pi z / N)): the lattice is symmetric under exchanging the axes, so any
+/// difference is a fault in the periodic x wrap, which the kernel does inside its vector
+/// registers (N = 61 is odd, so the row ends fall at every lane position across steps).
+#[test]
+fn x_wrap_matches_z_wrap() {
+    let n = 61;
+    let run = |along_x: bool, pattern: Pattern| -> Vec<f64> {
+        let (nx, nz) = if along_x { (n, 3) } else { (3, n) };
+        let geom = GeometryConfig::plain(nx, 3, nz, Duct::Periodic)
+            .resolve()
+            .unwrap();
+        let mut lat = Lattice::<f64>::new(&geom, 0.8, TRT, [0.0; 3], pattern);
+        let k = 2.0 * PI / n as f64;
+        lat.initialise(|x, _, z| {
+            if along_x {
+                (
+                    1.0 + 1e-3 * (k * x as f64).cos(),
+                    [0.0, 0.0, 1e-2 * (k * x as f64).sin()],
+                )
+            } else {
+                (
+                    1.0 + 1e-3 * (k * z as f64).cos(),
+                    [1e-2 * (k * z as f64).sin(), 0.0, 0.0],
+                )
+            }
+        });
+        lat.run(301);
+        (0..n)
+            .flat_map(|s| {
+                let (rho, u) = if along_x {
+                    lat.moments(lat.index(s, 1, 2))
+                } else {
+                    lat.moments(lat.index(2, 1, s))
+                };
+                let along = if along_x { u[2] } else { u[0] };
+                [rho, along]
+            })
+            .collect()
+    };
+    for pattern in [Pattern::Aa, Pattern::Ab] {
+        let (a, b) = (run(true, pattern), run(false, pattern));
+        let diff = a
+            .iter()
+            .zip(&b)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max);
+        eprintln!("x wrap vs z wrap ({pattern:?}): max difference {diff:.1e}");
+        assert!(diff < 1e-13, "{pattern:?}: {diff}");
+        assert!(a.iter().all(|v| v.is_finite()));
+    }
+}

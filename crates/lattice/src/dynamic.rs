@@ -87,6 +87,9 @@ impl Fluid {
     pub fn solid_mask(&self) -> &[bool] {
         delegate!(self, l => l.solid_mask())
     }
+    pub fn inner_mask(&self) -> &[bool] {
+        delegate!(self, l => l.inner_mask())
+    }
     pub fn moments(&self, node: usize) -> (f64, [f64; 3]) {
         delegate!(self, l => l.moments(node))
     }

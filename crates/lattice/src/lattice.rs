@@ -124,6 +124,8 @@ pub struct Lattice<T: Real> {
     /// Node offset of x + c_i for every row, including the x shift: valid for inner nodes.
     row_off: Vec<[isize; Q]>,
     n_fluid: usize,
+    /// Fluid nodes all of whose neighbours are fluid (no wall link).
+    inner_mask: Vec<bool>,
 }
 
 /// Raw pointers shared across threads. Safe because each node's update touches only the slots
@@ -165,6 +167,7 @@ impl<T: Real> Lattice<T> {
             }
         };
         let mut row_off = Vec::with_capacity(ny * nz);
+        let mut inner_mask = vec![false; len];
         for k in 0..nz {
             for j in 0..ny {
                 let row = j + ny * k;
@@ -225,6 +228,7 @@ impl<T: Real> Lattice<T> {
                         // The periodic x wrap of the row ends is done inside the vector path
                         // (`block_wrap`), so only walls make an edge node.
                         is_inner = wall == 0;
+                        inner_mask[node] = is_inner;
                         if !is_inner {
                             let mut e = EdgeNode {
                                 node: node as u32,
@@ -307,6 +311,7 @@ impl<T: Real> Lattice<T> {
             wall_term,
             row_off,
             n_fluid,
+            inner_mask,
         };
         lat.set_relaxation(tau, collision);
         lat.set_body_force(body);
@@ -383,6 +388,11 @@ impl<T: Real> Lattice<T> {
     #[inline]
     pub fn is_solid(&self, node: usize) -> bool {
         self.solid[node]
+    }
+    /// Per node: fluid with every neighbour fluid (no wall link; the periodic wraps count as
+    /// fluid). Such a node's incoming population i sits, unmodified by any wall, at x - c_i.
+    pub fn inner_mask(&self) -> &[bool] {
+        &self.inner_mask
     }
     pub fn solid_mask(&self) -> &[bool] {
         &self.solid

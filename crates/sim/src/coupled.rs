@@ -112,23 +112,30 @@ impl Coupled {
     /// One coupled step (see the module docs). Errors are instabilities.
     pub fn step(&mut self) -> Result<(), SimError> {
         let cap = &mut self.capsule;
-        cap.energies = cap.membrane.forces(&cap.x, &mut cap.f);
-        if cap.external != [0.0; 3] {
-            for f in cap.f.iter_mut() {
-                for a in 0..3 {
-                    f[a] += cap.external[a];
+        // The membrane forces and the window (which depends on the positions only) are
+        // independent: compute them side by side.
+        let (window, fluid, fitted) = (&mut self.window, &mut self.fluid, self.fitted);
+        let (x, f, membrane) = (&cap.x, &mut cap.f, &cap.membrane);
+        let (energies, ()) = rayon::join(
+            || {
+                let e = membrane.forces(x, f);
+                if cap.external != [0.0; 3] {
+                    for f in f.iter_mut() {
+                        for a in 0..3 {
+                            f[a] += cap.external[a];
+                        }
+                    }
                 }
-            }
-        }
-        if self.fitted {
-            self.window.clear_in(&mut self.fluid);
-        }
-        self.window.fit(
-            cap.kernel,
-            &cap.x,
-            self.fluid.geometry(),
-            self.fluid.solid_mask(),
+                e
+            },
+            || {
+                if fitted {
+                    window.clear_in(fluid);
+                }
+                window.fit(cap.kernel, x, fluid.geometry(), fluid.solid_mask());
+            },
         );
+        cap.energies = energies;
         self.window.spread(cap.kernel, &cap.x, &cap.f);
         self.window.add_to(&mut self.fluid);
         self.fitted = true;

@@ -367,8 +367,10 @@ pub struct Window {
     node: Vec<u32>,
     /// Whether some point's stencil covers the cell (only those cells are sampled).
     need: Vec<bool>,
-    /// Stencils and wall normalisation of the last spread (reused buffer).
-    stencils: Vec<(Stencil, f64)>,
+    /// Stencil, wall normalisation and position of every point of the last fit (or spread).
+    stencils: Vec<(Stencil, f64, [f64; 3])>,
+    /// The kernel the stencils were made with.
+    kernel: Option<Kernel>,
     /// Velocity per cell.
     pub vel: Vec<[f64; 3]>,
     pub force: Vec<[f64; 3]>,
@@ -407,10 +409,16 @@ impl Window {
     /// Sets the window to the bounding box of `points` grown by the kernel reach and maps every
     /// cell to its lattice node. Reuses the buffers (no allocation unless the box grows).
     pub fn fit(&mut self, kernel: Kernel, points: &[[f64; 3]], geom: &Geometry, solid: &[bool]) {
+        // The stencils of the points, kept for `spread` and `interpolate` at the same points
+        // (with the wall normalisation, filled in below once the cells are mapped).
+        let mut stencils = std::mem::take(&mut self.stencils);
+        points
+            .par_iter()
+            .map(|p| (Stencil::new(kernel, *p), 1.0, *p))
+            .collect_into_vec(&mut stencils);
         let mut lo = [i64::MAX; 3];
         let mut hi = [i64::MIN; 3];
-        for p in points {
-            let s = Stencil::new(kernel, *p);
+        for (s, _, _) in &stencils {
             for a in 0..3 {
                 lo[a] = lo[a].min(s.base[a]);
                 hi[a] = hi[a].max(s.base[a] + kernel.support() as i64 - 1);
@@ -452,13 +460,30 @@ impl Window {
                 }
             }
         }
-        for p in points {
-            let s = Stencil::new(kernel, *p);
+        for (s, _, _) in &stencils {
             for c in 0..s.n {
                 for b in 0..s.n {
                     let row = self.cell([s.base[0], s.base[1] + b as i64, s.base[2] + c as i64]);
                     self.need[row..row + s.n].iter_mut().for_each(|v| *v = true);
                 }
+            }
+        }
+        stencils
+            .par_iter_mut()
+            .for_each(|(s, norm, _)| *norm = self.fluid_norm(s));
+        self.stencils = stencils;
+        self.kernel = Some(kernel);
+    }
+
+    /// The stencil and wall normalisation of point `k` at `p`: the one `fit` computed when the
+    /// point is unchanged, else computed afresh.
+    #[inline]
+    fn stencil(&self, kernel: Kernel, k: usize, p: [f64; 3]) -> (Stencil, f64) {
+        match self.stencils.get(k) {
+            Some(&(s, norm, q)) if q == p && self.kernel == Some(kernel) => (s, norm),
+            _ => {
+                let s = Stencil::new(kernel, p);
+                (s, self.fluid_norm(&s))
             }
         }
     }
@@ -479,123 +504,235 @@ impl Window {
             let origin = w.origin;
             let nodes = &w.node;
             let need = &w.need;
+            let inner = l.inner_mask();
             const CH: usize = 64;
-            w.vel
-                .par_chunks_mut(d0.max(1))
-                .enumerate()
-                .for_each(|(row, out)| {
-                    let z = origin[2] + (row / d1) as i64;
-                    let y = origin[1] + (row % d1) as i64;
-                    // Source row (x = 0 node index) of every direction for the gather, or None
-                    // where it lies outside a wall-bounded domain.
-                    let mut src_row = [None; Q];
-                    let mut wall_cu = [0.0; Q];
+            // Source row (x = 0 node index) of every direction for the gather, or None where it
+            // lies outside a wall-bounded domain, and the moving-wall term per direction.
+            let sources = |row: usize| -> ([Option<usize>; Q], [f64; Q]) {
+                let z = origin[2] + (row / d1) as i64;
+                let y = origin[1] + (row % d1) as i64;
+                let mut src_row = [None; Q];
+                let mut wall_cu = [0.0; Q];
+                for i in 0..Q {
+                    let (ys, zs) = (y - C[i][1] as i64, z - C[i][2] as i64);
+                    let ys = if lay.py {
+                        ys.rem_euclid(lay.ny as i64)
+                    } else {
+                        ys
+                    };
+                    let zs = if lay.pz {
+                        zs.rem_euclid(lay.nz as i64)
+                    } else {
+                        zs
+                    };
+                    if ys >= 0 && ys < lay.ny as i64 && zs >= 0 && zs < lay.nz as i64 {
+                        src_row[i] = Some(lay.nx * (ys as usize + lay.ny * zs as usize));
+                    }
+                    let uw = geom.wall_velocity_at(zs);
+                    let c = C[i];
+                    wall_cu[i] = 6.0
+                        * W[i]
+                        * (c[0] as f64 * uw[0] + c[1] as f64 * uw[1] + c[2] as f64 * uw[2]);
+                }
+                (src_row, wall_cu)
+            };
+            // The data are cold after the fluid step: ask for a row's lines (memory-level
+            // parallelism) one row ahead of its sums.
+            let prefetch_row = |row: usize, src_row: &[Option<usize>; Q]| {
+                let z = origin[2] + (row / d1) as i64;
+                let y = origin[1] + (row % d1) as i64;
+                let x0 = origin[0].rem_euclid(lay.nx as i64) as usize;
+                let mut covered =
+                    (0..d0).filter(|&a| need[row * d0 + a] && nodes[row * d0 + a] != SOLID);
+                if let (Some(lo), Some(hi)) = (covered.clone().next(), covered.next_back()) {
+                    let per_line = 64 / std::mem::size_of::<T>();
                     for i in 0..Q {
-                        let (ys, zs) = (y - C[i][1] as i64, z - C[i][2] as i64);
-                        let ys = if lay.py {
-                            ys.rem_euclid(lay.ny as i64)
+                        let (slot, base) = if lay.local {
+                            (i, Some(lay.nx * (yw_of(y, &lay) + lay.ny * zw_of(z, &lay))))
                         } else {
-                            ys
+                            (if lay.aa { opposite(i) } else { i }, src_row[i])
                         };
-                        let zs = if lay.pz {
-                            zs.rem_euclid(lay.nz as i64)
-                        } else {
-                            zs
-                        };
-                        if ys >= 0 && ys < lay.ny as i64 && zs >= 0 && zs < lay.nz as i64 {
-                            src_row[i] = Some(lay.nx * (ys as usize + lay.ny * zs as usize));
+                        let Some(base) = base else { continue };
+                        let shift = if lay.local { 0 } else { -(C[i][0] as i64) };
+                        let (xa, xb) =
+                            (x0 as i64 + lo as i64 + shift, x0 as i64 + hi as i64 + shift);
+                        // (Wrapped by compares: a division per line costs more than
+                        // the prefetch saves.)
+                        let nx = lay.nx as i64;
+                        let mut xw = xa.rem_euclid(nx);
+                        let mut x = xa;
+                        while x <= xb + per_line as i64 {
+                            prefetch(f, slot * lay.stride + base + xw as usize);
+                            x += per_line as i64;
+                            xw += per_line as i64;
+                            while xw >= nx {
+                                xw -= nx;
+                            }
                         }
-                        let uw = geom.wall_velocity_at(zs);
+                    }
+                }
+            };
+            let sample_row = |row: usize,
+                              out: &mut [[f64; 3]],
+                              src_row: [Option<usize>; Q],
+                              wall_cu: [f64; Q]| {
+                let z = origin[2] + (row / d1) as i64;
+                let x0 = origin[0].rem_euclid(lay.nx as i64) as usize;
+                // Cells whose node and all its neighbours are fluid, away from the x ends:
+                // every population is a contiguous run over such cells, so they take a
+                // vectorised path (same sums in the same order, so the same values).
+                let xw_of = |a: usize| {
+                    let mut x = x0 + a;
+                    while x >= lay.nx {
+                        x -= lay.nx;
+                    }
+                    x
+                };
+                let fast = |a: usize| {
+                    let cell = row * d0 + a;
+                    let xw = xw_of(a);
+                    need[cell]
+                        && nodes[cell] != SOLID
+                        && inner[nodes[cell] as usize]
+                        && xw >= 1
+                        && xw + 1 < lay.nx
+                };
+                let mut a = 0;
+                while a < d0 {
+                    if !fast(a) {
+                        a += 1;
+                        continue;
+                    }
+                    let mut b = a + 1;
+                    while b < d0 && b - a < CH && fast(b) {
+                        b += 1;
+                    }
+                    let m = b - a;
+                    let n0 = nodes[row * d0 + a] as usize;
+                    let xa = xw_of(a);
+                    let mut rho = [0.0f64; CH];
+                    let (mut jx, mut jy, mut jz) = ([0.0f64; CH], [0.0f64; CH], [0.0f64; CH]);
+                    for i in 0..Q {
                         let c = C[i];
-                        wall_cu[i] = 6.0
-                            * W[i]
-                            * (c[0] as f64 * uw[0] + c[1] as f64 * uw[1] + c[2] as f64 * uw[2]);
-                    }
-                    let x0 = origin[0].rem_euclid(lay.nx as i64) as usize;
-                    // The row's data is cold after the fluid step: ask for all of it at once
-                    // (memory-level parallelism) before the dependent sums.
-                    let mut covered =
-                        (0..d0).filter(|&a| need[row * d0 + a] && nodes[row * d0 + a] != SOLID);
-                    if let (Some(lo), Some(hi)) = (covered.clone().next(), covered.next_back()) {
-                        let per_line = 64 / std::mem::size_of::<T>();
-                        for i in 0..Q {
-                            let (slot, base) = if lay.local {
-                                (i, Some(lay.nx * (yw_of(y, &lay) + lay.ny * zw_of(z, &lay))))
-                            } else {
-                                (if lay.aa { opposite(i) } else { i }, src_row[i])
-                            };
-                            let Some(base) = base else { continue };
-                            let shift = if lay.local { 0 } else { -(C[i][0] as i64) };
-                            let (xa, xb) =
-                                (x0 as i64 + lo as i64 + shift, x0 as i64 + hi as i64 + shift);
-                            let mut x = xa;
-                            while x <= xb + per_line as i64 {
-                                let xw = x.rem_euclid(lay.nx as i64) as usize;
-                                prefetch(f, slot * lay.stride + base + xw);
-                                x += per_line as i64;
-                            }
+                        let start = if lay.local {
+                            i * lay.stride + n0
+                        } else {
+                            let slot = if lay.aa { opposite(i) } else { i };
+                            // Interior cells have every source row (no wall beyond them).
+                            let r = src_row[i].expect("an interior cell has all neighbours");
+                            slot * lay.stride + r + (xa as i64 - c[0] as i64) as usize
+                        };
+                        let src = &f[start..start + m];
+                        let (cx, cy, cz) = (c[0] as f64, c[1] as f64, c[2] as f64);
+                        for k in 0..m {
+                            let p = W[i] + src[k].to_f64();
+                            rho[k] += p;
+                            jx[k] += p * cx;
+                            jy[k] += p * cy;
+                            jz[k] += p * cz;
                         }
                     }
-                    for start in (0..d0).step_by(CH) {
-                        let m = CH.min(d0 - start);
-                        let mut rho = [0.0f64; CH];
-                        let mut j = [[0.0f64; 3]; CH];
-                        let cells = row * d0 + start..row * d0 + start + m;
-                        let live =
-                            |a: usize| need[cells.start + a] && nodes[cells.start + a] != SOLID;
-                        for i in 0..Q {
-                            let c = C[i];
-                            let o = opposite(i);
-                            for a in 0..m {
-                                if !live(a) {
-                                    continue;
-                                }
-                                let n = nodes[cells.start + a] as usize;
-                                let p = if lay.local {
-                                    W[i] + f[i * lay.stride + n].to_f64()
-                                } else {
-                                    let mut x = x0 + start + a;
-                                    while x >= lay.nx {
-                                        x -= lay.nx;
-                                    }
-                                    let src = src_row[i].map(|r| {
-                                        r + wrap1(x as i64 - c[0] as i64, lay.nx) as usize
-                                    });
-                                    match src {
-                                        Some(sn) if !solid[sn] => {
-                                            let slot = if lay.aa { o } else { i };
-                                            W[i] + f[slot * lay.stride + sn].to_f64()
-                                        }
-                                        // Bounce-back, with the association of Lattice::populations.
-                                        _ => {
-                                            let slot = if lay.aa { i } else { o };
-                                            (W[i] + wall_cu[i]) + f[slot * lay.stride + n].to_f64()
-                                        }
-                                    }
-                                };
-                                rho[a] += p;
-                                j[a][0] += p * c[0] as f64;
-                                j[a][1] += p * c[1] as f64;
-                                j[a][2] += p * c[2] as f64;
+                    for k in 0..m {
+                        let n = n0 + k;
+                        let mut force = body;
+                        if !field.is_empty() {
+                            for (e, fe) in force.iter_mut().enumerate() {
+                                *fe += field[e * lay.stride + n].to_f64();
                             }
                         }
+                        let j = [jx[k], jy[k], jz[k]];
+                        out[a + k] = [0, 1, 2].map(|e| (j[e] + 0.5 * force[e]) / rho[k]);
+                    }
+                    a = b;
+                }
+                for start in (0..d0).step_by(CH) {
+                    let m = CH.min(d0 - start);
+                    let mut rho = [0.0f64; CH];
+                    let mut j = [[0.0f64; 3]; CH];
+                    let cells = row * d0 + start..row * d0 + start + m;
+                    // Cells of this chunk done above, and those left to the general path.
+                    let mut done = [false; CH];
+                    let mut live = [false; CH];
+                    for a in 0..m {
+                        done[a] = fast(start + a);
+                        live[a] =
+                            !done[a] && need[cells.start + a] && nodes[cells.start + a] != SOLID;
+                    }
+                    let live = |a: usize| live[a];
+                    let any_live = (0..m).any(live);
+                    for i in 0..if any_live { Q } else { 0 } {
+                        let c = C[i];
+                        let o = opposite(i);
                         for a in 0..m {
-                            let cell = cells.start + a;
-                            out[start + a] = if !need[cell] {
-                                [0.0; 3]
-                            } else if nodes[cell] == SOLID {
-                                geom.wall_velocity_at(z)
+                            if !live(a) {
+                                continue;
+                            }
+                            let n = nodes[cells.start + a] as usize;
+                            let p = if lay.local {
+                                W[i] + f[i * lay.stride + n].to_f64()
                             } else {
-                                let n = nodes[cell] as usize;
-                                let mut force = body;
-                                if !field.is_empty() {
-                                    for (b, fb) in force.iter_mut().enumerate() {
-                                        *fb += field[b * lay.stride + n].to_f64();
+                                let mut x = x0 + start + a;
+                                while x >= lay.nx {
+                                    x -= lay.nx;
+                                }
+                                let src = src_row[i]
+                                    .map(|r| r + wrap1(x as i64 - c[0] as i64, lay.nx) as usize);
+                                match src {
+                                    Some(sn) if !solid[sn] => {
+                                        let slot = if lay.aa { o } else { i };
+                                        W[i] + f[slot * lay.stride + sn].to_f64()
+                                    }
+                                    // Bounce-back, with the association of Lattice::populations.
+                                    _ => {
+                                        let slot = if lay.aa { i } else { o };
+                                        (W[i] + wall_cu[i]) + f[slot * lay.stride + n].to_f64()
                                     }
                                 }
-                                [0, 1, 2].map(|b| (j[a][b] + 0.5 * force[b]) / rho[a])
                             };
+                            rho[a] += p;
+                            j[a][0] += p * c[0] as f64;
+                            j[a][1] += p * c[1] as f64;
+                            j[a][2] += p * c[2] as f64;
                         }
+                    }
+                    for a in 0..m {
+                        let cell = cells.start + a;
+                        if done[a] {
+                            continue;
+                        }
+                        out[start + a] = if !need[cell] {
+                            [0.0; 3]
+                        } else if nodes[cell] == SOLID {
+                            geom.wall_velocity_at(z)
+                        } else {
+                            let n = nodes[cell] as usize;
+                            let mut force = body;
+                            if !field.is_empty() {
+                                for (b, fb) in force.iter_mut().enumerate() {
+                                    *fb += field[b * lay.stride + n].to_f64();
+                                }
+                            }
+                            [0, 1, 2].map(|b| (j[a][b] + 0.5 * force[b]) / rho[a])
+                        };
+                    }
+                }
+            };
+            const ROWS: usize = 8;
+            w.vel
+                .par_chunks_mut(d0.max(1) * ROWS)
+                .enumerate()
+                .for_each(|(task, outs)| {
+                    let first = task * ROWS;
+                    let rows = outs.len() / d0.max(1);
+                    let mut next = sources(first);
+                    prefetch_row(first, &next.0);
+                    for (r, out) in outs.chunks_mut(d0.max(1)).enumerate() {
+                        let (src_row, wall_cu) = next;
+                        if r + 1 < rows {
+                            next = sources(first + r + 1);
+                            prefetch_row(first + r + 1, &next.0);
+                        }
+                        sample_row(first + r, out, src_row, wall_cu);
                     }
                 });
         }
@@ -610,9 +747,9 @@ impl Window {
         points
             .par_iter()
             .zip(out.par_iter_mut())
-            .for_each(|(p, o)| {
-                let s = Stencil::new(kernel, *p);
-                let norm = self.fluid_norm(&s);
+            .enumerate()
+            .for_each(|(k, (p, o))| {
+                let (s, norm) = self.stencil(kernel, k, *p);
                 let mut u = [0.0; 3];
                 for c in 0..s.n {
                     for b in 0..s.n {
@@ -667,14 +804,24 @@ impl Window {
     /// count.
     pub fn spread(&mut self, kernel: Kernel, points: &[[f64; 3]], forces: &[[f64; 3]]) {
         const SLAB: usize = 2;
-        let mut stencils = std::mem::take(&mut self.stencils);
-        points
-            .par_iter()
-            .map(|p| {
-                let s = Stencil::new(kernel, *p);
-                (s, self.fluid_norm(&s))
-            })
-            .collect_into_vec(&mut stencils);
+        let fresh = points.len() != self.stencils.len()
+            || self.kernel != Some(kernel)
+            || points
+                .iter()
+                .zip(&self.stencils)
+                .any(|(p, (_, _, q))| p != q);
+        if fresh {
+            let mut stencils = std::mem::take(&mut self.stencils);
+            points
+                .par_iter()
+                .map(|p| {
+                    let s = Stencil::new(kernel, *p);
+                    (s, self.fluid_norm(&s), *p)
+                })
+                .collect_into_vec(&mut stencils);
+            self.stencils = stencils;
+        }
+        let stencils = std::mem::take(&mut self.stencils);
         let [d0, d1, _] = self.dims;
         let plane = d0 * d1;
         let origin = self.origin;
@@ -692,7 +839,7 @@ impl Window {
                 chunk.iter_mut().for_each(|f| *f = [0.0; 3]);
                 let (z_lo, z_hi) = ((k * SLAB) as i64, ((k + 1) * SLAB) as i64);
                 let first = k * SLAB * plane;
-                for ((s, norm), f) in stencils.iter().zip(forces) {
+                for ((s, norm, _), f) in stencils.iter().zip(forces) {
                     let z0 = s.base[2] - origin[2];
                     if z0 >= z_hi || z0 + s.n as i64 <= z_lo {
                         continue;
@@ -722,25 +869,77 @@ impl Window {
         self.stencils = stencils;
     }
 
-    /// Zeroes the lattice force field (the lattice clears only the rows that received a force).
+    /// Zeroes the lattice force field where [`Window::add_to`] put this window's forces (the
+    /// field is zero everywhere else), and unflags those rows.
     pub fn clear_in(&self, fluid: &mut Fluid) {
-        fluid.clear_force_field();
-    }
-
-    /// Adds the window's force buffer to the lattice force field on fluid nodes (the share on
-    /// solid cells is dropped: the wall carries it).
-    pub fn add_to(&self, fluid: &mut Fluid) {
         fn go<T: Real>(w: &Window, l: &mut Lattice<T>) {
-            // Cells no stencil covers hold no force.
-            for ((&n, f), &need) in w.node.iter().zip(&w.force).zip(&w.need) {
-                if need && n != SOLID {
-                    l.add_force(n as usize, *f);
+            let (nx, stride) = (l.geometry().nx, l.stride());
+            let (field, forced) = l.force_field_rows_mut();
+            w.for_each_row(nx, |row, cells| {
+                let Some(row) = row else { return };
+                forced[row] = false;
+                for (&n, _) in cells.filter(|(&n, &need)| need && n != SOLID) {
+                    for a in 0..3 {
+                        field[a * stride + n as usize] = T::default();
+                    }
                 }
-            }
+            });
         }
         match fluid {
             Fluid::F64(l) => go(self, l),
             Fluid::F32(l) => go(self, l),
+        }
+    }
+
+    /// Adds the window's force buffer to the lattice force field on fluid nodes (the share on
+    /// solid cells is dropped: the wall carries it) and flags the rows it touches.
+    pub fn add_to(&self, fluid: &mut Fluid) {
+        fn go<T: Real>(w: &Window, l: &mut Lattice<T>) {
+            let (nx, stride) = (l.geometry().nx, l.stride());
+            let (field, forced) = l.force_field_rows_mut();
+            let mut k = 0;
+            w.for_each_row(nx, |row, cells| {
+                let mut any = false;
+                for (&n, &need) in cells {
+                    // Cells no stencil covers hold no force.
+                    if need && n != SOLID {
+                        let f = w.force[k];
+                        for a in 0..3 {
+                            field[a * stride + n as usize] += T::from_f64(f[a]);
+                        }
+                        any = true;
+                    }
+                    k += 1;
+                }
+                if let (true, Some(row)) = (any, row) {
+                    forced[row] = true;
+                }
+            });
+        }
+        match fluid {
+            Fluid::F64(l) => go(self, l),
+            Fluid::F32(l) => go(self, l),
+        }
+    }
+
+    /// Calls `f(lattice row, cells)` for every window row that lies on the lattice (every
+    /// window row maps to one lattice row, j + ny k), in window order; `cells` yields each
+    /// cell's node and whether a stencil covers it. The row is `None` where every cell is solid.
+    fn for_each_row<'s>(
+        &'s self,
+        nx: usize,
+        mut f: impl FnMut(
+            Option<usize>,
+            std::iter::Zip<std::slice::Iter<'s, u32>, std::slice::Iter<'s, bool>>,
+        ),
+    ) {
+        let d0 = self.dims[0].max(1);
+        for (nodes, need) in self.node.chunks(d0).zip(self.need.chunks(d0)) {
+            let row = nodes
+                .iter()
+                .find(|&&n| n != SOLID)
+                .map(|&n| n as usize / nx);
+            f(row, nodes.iter().zip(need.iter()));
         }
     }
 
@@ -1082,7 +1281,7 @@ mod tests {
                 for step in 0..4 {
                     win.fit(Kernel::Peskin4, &pts, fluid.geometry(), fluid.solid_mask());
                     win.sample_velocity(&fluid);
-                    let mut checked = 0;
+                    let (mut checked, mut interior) = (0, 0);
                     for (cell, v) in win.vel.iter().enumerate() {
                         if !win.need[cell] {
                             continue;
@@ -1092,6 +1291,12 @@ mod tests {
                             n => fluid.velocity(n as usize),
                         };
                         checked += 1;
+                        // Cells of the vectorised path (interior, away from the x ends).
+                        let n = win.node[cell] as usize;
+                        let x = n % fluid.geometry().nx;
+                        if fluid.inner_mask()[n] && x >= 1 && x + 1 < fluid.geometry().nx {
+                            interior += 1;
+                        }
                         for c in 0..3 {
                             assert!(
                                 (v[c] - e[c]).abs() < 1e-15,
@@ -1100,6 +1305,12 @@ mod tests {
                         }
                     }
                     assert!(checked > 50);
+                    if duct == Duct::Slit {
+                        assert!(
+                            interior > 20 && interior < checked,
+                            "{interior} of {checked}"
+                        );
+                    }
                     for n in 0..fluid.len() {
                         let a = fluid.velocity(n);
                         let b = fast_velocity(&fluid, n);

@@ -1,0 +1,65 @@
+//! Micro-timings of the coupling phases on the paper domain with warm caches, 1 and 2 threads
+//! (`cargo run --release -p squeeze-sim --example phases`); `validate -- bench` times whole steps.
+use squeeze_lattice::{FluidConfig, GeometryConfig};
+use squeeze_sim::ib::Window;
+use squeeze_sim::ContainerConfig;
+use std::time::Instant;
+fn main() {
+    let geom = GeometryConfig::constriction(208, 52, 52, 5.5, 100)
+        .resolve()
+        .unwrap();
+    let fluid = FluidConfig {
+        body_force: [1e-4, 0.0, 0.0],
+        ..FluidConfig::default()
+    };
+    let c = ContainerConfig::with_radius(8.0);
+    let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
+    for _ in 0..3 {
+        sim.step().unwrap();
+    }
+    let k = c.kernel;
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut w = Window::default();
+            let mut t = [0.0f64; 7];
+            let n = 200;
+            let cap = &mut sim.capsule;
+            for _ in 0..n {
+                let s = Instant::now();
+                cap.membrane.forces(&cap.x, &mut cap.f);
+                t[0] += s.elapsed().as_secs_f64();
+                let s = Instant::now();
+                w.fit(k, &cap.x, sim.fluid.geometry(), sim.fluid.solid_mask());
+                t[1] += s.elapsed().as_secs_f64();
+                let s = Instant::now();
+                w.spread(k, &cap.x, &cap.f);
+                t[2] += s.elapsed().as_secs_f64();
+                let s = Instant::now();
+                w.add_to(&mut sim.fluid);
+                t[3] += s.elapsed().as_secs_f64();
+                let s = Instant::now();
+                w.clear_in(&mut sim.fluid);
+                t[4] += s.elapsed().as_secs_f64();
+                let s = Instant::now();
+                w.sample_velocity(&sim.fluid);
+                t[5] += s.elapsed().as_secs_f64();
+                let s = Instant::now();
+                w.interpolate(k, &cap.x, &mut cap.u);
+                t[6] += s.elapsed().as_secs_f64();
+            }
+            let names = [
+                "forces", "fit", "spread", "add", "clear", "sample", "interp",
+            ];
+            let line: Vec<String> = names
+                .iter()
+                .zip(t)
+                .map(|(a, b)| format!("{a} {:.3}", b / n as f64 * 1e3))
+                .collect();
+            println!("{threads} threads (ms): {}", line.join(", "));
+        });
+    }
+}

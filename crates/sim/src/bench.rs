@@ -12,7 +12,7 @@ use crate::SimError;
 /// Timings of [`coupled_overhead`].
 #[derive(Clone, Debug, Serialize)]
 pub struct Overhead {
-    /// Seconds per bare fluid step (no force field).
+    /// Seconds per bare fluid step (no force field), median over the interleaved cycles.
     pub fluid_step: f64,
     /// Seconds per bare fluid step with the per-node force field enabled (zero).
     pub fluid_field_step: f64,
@@ -25,8 +25,11 @@ pub struct Overhead {
     pub steps: u64,
 }
 
-/// Times `steps` bare fluid steps and `steps` coupled steps (after `warmup` of each) on
-/// `geometry` with the capsule `container`; the best of `repeats` rounds of each.
+/// Times bare fluid steps, bare steps with the (zero) force field enabled, and coupled steps on
+/// `geometry` with the capsule `container`, interleaved two steps (one AA cycle) at a time so
+/// that all three see the same machine: `repeats` rounds of `steps` cycles each, and the
+/// median cycle of each kind is reported (per step). Interleaving this finely keeps the ratio
+/// stable on a machine whose speed drifts from second to second.
 pub fn coupled_overhead(
     geometry: &GeometryConfig,
     fluid: &FluidConfig,
@@ -39,25 +42,31 @@ pub fn coupled_overhead(
     let mut field = Fluid::from_config(&geom, fluid)?;
     field.enable_force_field();
     let mut sim = Coupled::new(&geom, fluid, container)?;
-    let mut best = [f64::MAX; 3];
     bare.run(2);
     field.run(2);
     for _ in 0..2 {
         sim.step()?;
     }
-    for _ in 0..repeats.max(1) {
-        let t = Instant::now();
-        bare.run(steps);
-        best[0] = best[0].min(t.elapsed().as_secs_f64() / steps as f64);
-        let t = Instant::now();
-        field.run(steps);
-        best[1] = best[1].min(t.elapsed().as_secs_f64() / steps as f64);
-        let t = Instant::now();
-        for _ in 0..steps {
-            sim.step()?;
-        }
-        best[2] = best[2].min(t.elapsed().as_secs_f64() / steps as f64);
+    let cycles = (steps.max(2) / 2) as usize * repeats.max(1);
+    let mut t = [Vec::new(), Vec::new(), Vec::new()];
+    for _ in 0..cycles {
+        let s = Instant::now();
+        bare.run(2);
+        t[0].push(s.elapsed().as_secs_f64() / 2.0);
+        let s = Instant::now();
+        field.run(2);
+        t[1].push(s.elapsed().as_secs_f64() / 2.0);
+        let s = Instant::now();
+        sim.step()?;
+        sim.step()?;
+        t[2].push(s.elapsed().as_secs_f64() / 2.0);
     }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let [mut a, mut b, mut c] = t;
+    let best = [median(&mut a), median(&mut b), median(&mut c)];
     Ok(Overhead {
         fluid_step: best[0],
         fluid_field_step: best[1],
@@ -65,6 +74,6 @@ pub fn coupled_overhead(
         overhead: best[2] / best[0] - 1.0,
         fluid_nodes: bare.n_fluid(),
         vertices: sim.capsule.x.len(),
-        steps,
+        steps: cycles as u64 * 2,
     })
 }

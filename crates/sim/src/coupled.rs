@@ -142,15 +142,17 @@ impl Coupled {
         self.fluid.step();
         let step = self.fluid.time();
         self.window.sample_velocity(&self.fluid);
+        // Largest speed in the window (squared: one square root, not one per cell).
         let wmax = self
             .window
             .vel
             .iter()
-            .map(|&v| norm(v))
+            .map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
             .fold(
                 0.0,
                 |m: f64, s| if s.is_nan() { f64::NAN } else { m.max(s) },
-            );
+            )
+            .sqrt();
         if wmax.is_nan() {
             return Err(unstable(
                 step,
@@ -174,7 +176,12 @@ impl Coupled {
                     format!("membrane node {v} has a non-finite position"),
                 ));
             }
-            let (sf, grad) = solid_fraction_grad(geom, next);
+            // Far from walls (the usual case) the window answers without the geometry.
+            let (sf, grad) = if self.window.all_fluid_around(next) {
+                (0.0, [0.0; 3])
+            } else {
+                solid_fraction_grad(geom, next)
+            };
             if sf > 0.5 {
                 // No penetration: the wall is impermeable to the membrane. Remove the velocity
                 // component along the wall normal (the gradient of the solid fraction).

@@ -947,6 +947,27 @@ impl Window {
     pub fn is_solid_cell(&self, p: [i64; 3]) -> bool {
         self.node[self.cell(p)] == SOLID
     }
+
+    /// Whether the eight lattice points around `p` (floor(p) + {0, 1}^3) all lie in the window
+    /// and are fluid: then `p` is clear of every wall (its solid fraction is exactly zero).
+    pub fn all_fluid_around(&self, p: [f64; 3]) -> bool {
+        let b = p.map(|c| c.floor());
+        if !b.iter().all(|c| c.is_finite()) {
+            return false;
+        }
+        let b = b.map(|c| c as i64);
+        for a in 0..3 {
+            let lo = b[a] - self.origin[a];
+            if lo < 0 || lo + 1 >= self.dims[a] as i64 {
+                return false;
+            }
+        }
+        let row = self.cell(b);
+        let (d0, plane) = (self.dims[0], self.dims[0] * self.dims[1]);
+        [0, d0, plane, plane + d0]
+            .iter()
+            .all(|&o| self.node[row + o] != SOLID && self.node[row + o + 1] != SOLID)
+    }
 }
 
 #[cfg(test)]
@@ -1241,6 +1262,34 @@ mod tests {
         w.clear_in(&mut fl);
         let Fluid::F64(l) = &fl else { unreachable!() };
         assert!(l.force_field().iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn all_fluid_around_implies_no_solid_fraction() {
+        // A square duct with a neck: points in the open, near walls and inside them.
+        let mut g = GeometryConfig::plain(16, 12, 12, Duct::Square);
+        g.neck = squeeze_lattice::NeckKind::Finite;
+        g.neck_radius = Some(3.0);
+        g.neck_length = Some(5);
+        let geom = g.resolve().unwrap();
+        let fluid = Fluid::from_config(&geom, &FluidConfig::default()).unwrap();
+        let mut s = 11;
+        let pts = cloud(&mut s, 400, 0.5, 10.5);
+        let mut w = Window::default();
+        w.fit(Kernel::Peskin4, &pts, fluid.geometry(), fluid.solid_mask());
+        let (mut clear, mut near) = (0, 0);
+        for p in &pts {
+            let (sf, g) = crate::coupled::solid_fraction_grad(fluid.geometry(), *p);
+            if w.all_fluid_around(*p) {
+                clear += 1;
+                assert!(sf == 0.0 && g == [0.0; 3], "{p:?}: {sf} {g:?}");
+            } else {
+                near += 1;
+            }
+        }
+        assert!(clear > 50 && near > 50, "{clear} clear, {near} near a wall");
+        // Outside the window: never claimed clear.
+        assert!(!w.all_fluid_around([w.origin[0] as f64 - 3.0, 6.0, 6.0]));
     }
 
     #[test]

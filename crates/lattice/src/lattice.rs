@@ -73,6 +73,7 @@ struct Run {
 /// The odd-step work of one row.
 #[derive(Clone, Copy, Debug)]
 struct RowWork {
+    row: u32,
     runs: (u32, u32),
     edges: (u32, u32),
 }
@@ -278,6 +279,7 @@ impl<T: Real> Lattice<T> {
                 let (run_end, edge_end) = (inner.len() as u32, edges.len() as u32);
                 if run_end > run_start || edge_end > edge_start {
                     rows.push(RowWork {
+                        row: row as u32,
                         runs: (run_start, run_end),
                         edges: (edge_start, edge_end),
                     });
@@ -779,6 +781,7 @@ impl<T: Real> Sweep<'_, T> {
                 let phase = if P == ODD { Phase::Odd } else { Phase::Pull };
                 let moving = !self.wall_term.is_empty();
                 for row in rows {
+                    let field = FIELD && self.forced[row.row as usize];
                     self.runs_generic::<S, P, FIELD>(
                         &self.inner[row.runs.0 as usize..row.runs.1 as usize],
                     );
@@ -789,7 +792,6 @@ impl<T: Real> Sweep<'_, T> {
                             None
                         };
                         // SAFETY: edge nodes are fluid, their neighbour indices precomputed in range.
-                        let field = FIELD && self.forced[self.edges[e].node as usize / self.nx];
                         unsafe { self.edge_node(&self.edges[e], term, phase, field, &k) };
                     }
                 }

@@ -5,6 +5,9 @@ use squeeze_sim::ib::Window;
 use squeeze_sim::ContainerConfig;
 use std::time::Instant;
 fn main() {
+    if std::env::args().nth(1).as_deref() == Some("inside") {
+        return fluid_inside();
+    }
     let geom = GeometryConfig::constriction(208, 52, 52, 5.5, 100)
         .resolve()
         .unwrap();
@@ -62,4 +65,47 @@ fn main() {
             println!("{threads} threads (ms): {}", line.join(", "));
         });
     }
+}
+
+/// Bare fluid steps against the coupled run's own fluid steps (its force field in place) and
+/// whole coupled steps, interleaved by AA cycle; medians.
+#[allow(dead_code)]
+pub fn fluid_inside() {
+    use squeeze_lattice::Fluid;
+    let geom = GeometryConfig::constriction(208, 52, 52, 5.5, 100)
+        .resolve()
+        .unwrap();
+    let fluid = FluidConfig {
+        body_force: [1e-4, 0.0, 0.0],
+        ..FluidConfig::default()
+    };
+    let c = ContainerConfig::with_radius(8.0);
+    let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
+    let mut bare = Fluid::from_config(&geom, &fluid).unwrap();
+    for _ in 0..4 {
+        sim.step().unwrap();
+    }
+    bare.run(4);
+    let mut t = [Vec::new(), Vec::new(), Vec::new()];
+    for _ in 0..60 {
+        let s = Instant::now();
+        bare.run(2);
+        t[0].push(s.elapsed().as_secs_f64() / 2.0);
+        let s = Instant::now();
+        sim.fluid.run(2);
+        t[1].push(s.elapsed().as_secs_f64() / 2.0);
+        let s = Instant::now();
+        sim.step().unwrap();
+        sim.step().unwrap();
+        t[2].push(s.elapsed().as_secs_f64() / 2.0);
+    }
+    for v in t.iter_mut() {
+        v.sort_by(f64::total_cmp);
+    }
+    println!(
+        "medians: bare {:.3} ms, coupled run's fluid alone {:.3} ms, coupled step {:.3} ms",
+        t[0][30] * 1e3,
+        t[1][30] * 1e3,
+        t[2][30] * 1e3
+    );
 }

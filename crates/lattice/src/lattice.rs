@@ -167,6 +167,7 @@ impl<T: Real> Lattice<T> {
                 v.clamp(0, n as i64 - 1)
             }
         };
+        let solid_at = |a: i64, b: i64, c: i64| solid_near(geom, &solid, a, b, c);
         let mut row_off = Vec::with_capacity(ny * nz);
         let mut inner_mask = vec![false; len];
         for k in 0..nz {
@@ -210,7 +211,7 @@ impl<T: Real> Lattice<T> {
                         let mut term = [T::default(); Q];
                         for (i, c) in C.iter().enumerate() {
                             let (a, b, cc) = (xi + c[0] as i64, ji + c[1] as i64, ki + c[2] as i64);
-                            if geom.is_solid(a, b, cc) {
+                            if solid_at(a, b, cc) {
                                 wall |= 1 << i;
                                 if moving {
                                     let uw = geom.wall_velocity_at(cc);
@@ -1080,6 +1081,65 @@ unsafe fn block<S: Simd, const P: u8, const FIELD: bool, const PARTIAL: bool>(
             vi.store_partial(dst[i].wrapping_add(x), n);
         } else {
             vi.store(dst[i].wrapping_add(x));
+        }
+    }
+}
+
+/// `Geometry::is_solid` at a point at most one node outside the domain, read from the voxel mask:
+/// the same answer (the mask is that test at the nodes; the wraps and the outside-is-solid rule
+/// are repeated here) without the geometry's arithmetic, which made lattice construction slow.
+fn solid_near(geom: &Geometry, mask: &[bool], a: i64, b: i64, c: i64) -> bool {
+    let (py, pz) = geom.periodic_yz();
+    let step = |v: i64, n: usize, periodic: bool| -> Option<usize> {
+        let n = n as i64;
+        match (v < 0, v >= n) {
+            (true, _) if periodic => Some((v + n) as usize),
+            (_, true) if periodic => Some((v - n) as usize),
+            (false, false) => Some(v as usize),
+            _ => None,
+        }
+    };
+    match (
+        step(a, geom.nx, true),
+        step(b, geom.ny, py),
+        step(c, geom.nz, pz),
+    ) {
+        (Some(a), Some(b), Some(c)) => mask[a + geom.nx * (b + geom.ny * c)],
+        _ => true,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Duct, GeometryConfig, NeckKind};
+
+    #[test]
+    fn masked_solid_test_equals_the_geometry() {
+        let mut cases = Vec::new();
+        for duct in [Duct::Square, Duct::Circular, Duct::Slit, Duct::Periodic] {
+            cases.push(GeometryConfig::plain(9, 8, 7, duct));
+        }
+        cases.push(GeometryConfig::constriction(20, 12, 12, 2.5, 6));
+        let mut pipe = GeometryConfig::plain(6, 12, 12, Duct::Square);
+        pipe.neck = NeckKind::Infinite;
+        pipe.neck_radius = Some(3.5);
+        cases.push(pipe);
+        for cfg in cases {
+            let geom = cfg.resolve().unwrap();
+            let mask = geom.voxelise();
+            let (mut checked, mut solid) = (0, 0);
+            for k in -1..=geom.nz as i64 {
+                for j in -1..=geom.ny as i64 {
+                    for i in -1..=geom.nx as i64 {
+                        let expect = geom.is_solid(i, j, k);
+                        assert_eq!(solid_near(&geom, &mask, i, j, k), expect, "{i} {j} {k}");
+                        checked += 1;
+                        solid += expect as usize;
+                    }
+                }
+            }
+            assert!(solid > 0 && solid < checked || geom.duct == Duct::Periodic);
         }
     }
 }

@@ -1109,41 +1109,6 @@ fn solid_near(geom: &Geometry, mask: &[bool], a: i64, b: i64, c: i64) -> bool {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::geometry::{Duct, GeometryConfig, NeckKind};
-
-    #[test]
-    fn masked_solid_test_equals_the_geometry() {
-        let mut cases = Vec::new();
-        for duct in [Duct::Square, Duct::Circular, Duct::Slit, Duct::Periodic] {
-            cases.push(GeometryConfig::plain(9, 8, 7, duct));
-        }
-        cases.push(GeometryConfig::constriction(20, 12, 12, 2.5, 6));
-        let mut pipe = GeometryConfig::plain(6, 12, 12, Duct::Square);
-        pipe.neck = NeckKind::Infinite;
-        pipe.neck_radius = Some(3.5);
-        cases.push(pipe);
-        for cfg in cases {
-            let geom = cfg.resolve().unwrap();
-            let mask = geom.voxelise();
-            let (mut checked, mut solid) = (0, 0);
-            for k in -1..=geom.nz as i64 {
-                for j in -1..=geom.ny as i64 {
-                    for i in -1..=geom.nx as i64 {
-                        let expect = geom.is_solid(i, j, k);
-                        assert_eq!(solid_near(&geom, &mask, i, j, k), expect, "{i} {j} {k}");
-                        checked += 1;
-                        solid += expect as usize;
-                    }
-                }
-            }
-            assert!(solid > 0 && solid < checked || geom.duct == Duct::Periodic);
-        }
-    }
-}
-
 /// A zero-initialised buffer whose first element sits on a 128-byte boundary.
 pub struct AlignedVec<T> {
     buf: Vec<T>,
@@ -1194,5 +1159,40 @@ impl<T> std::ops::Deref for AlignedVec<T> {
 impl<T> std::ops::DerefMut for AlignedVec<T> {
     fn deref_mut(&mut self) -> &mut [T] {
         &mut self.buf[self.start..self.start + self.len]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Duct, GeometryConfig, NeckKind};
+
+    #[test]
+    fn masked_solid_test_equals_the_geometry() {
+        let mut cases = Vec::new();
+        for duct in [Duct::Square, Duct::Circular, Duct::Slit, Duct::Periodic] {
+            cases.push(GeometryConfig::plain(9, 8, 7, duct));
+        }
+        cases.push(GeometryConfig::constriction(20, 12, 12, 2.5, 6));
+        let mut pipe = GeometryConfig::plain(6, 12, 12, Duct::Square);
+        pipe.neck = NeckKind::Infinite;
+        pipe.neck_radius = Some(3.5);
+        cases.push(pipe);
+        for cfg in cases {
+            let geom = cfg.resolve().unwrap();
+            let mask = geom.voxelise();
+            let (mut checked, mut solid) = (0, 0);
+            for k in -1..=geom.nz as i64 {
+                for j in -1..=geom.ny as i64 {
+                    for i in -1..=geom.nx as i64 {
+                        let expect = geom.is_solid(i, j, k);
+                        assert_eq!(solid_near(&geom, &mask, i, j, k), expect, "{i} {j} {k}");
+                        checked += 1;
+                        solid += expect as usize;
+                    }
+                }
+            }
+            assert!(solid > 0 && solid < checked || geom.duct == Duct::Periodic);
+        }
     }
 }

@@ -891,15 +891,15 @@ impl<T: Real> Sweep<'_, T> {
         };
         let head = aligned_end(x).min(stop) - x;
         if head > 0 {
-            unsafe { block::<S, P, FIELD, true>(&src, &dst, force, len, x, head, wide) };
+            unsafe { block::<S, FIELD, true>(&src, &dst, force, len, x, head, wide) };
             x += head;
         }
         while x + S::LANES <= stop {
-            unsafe { block::<S, P, FIELD, false>(&src, &dst, force, len, x, S::LANES, wide) };
+            unsafe { block::<S, FIELD, false>(&src, &dst, force, len, x, S::LANES, wide) };
             x += S::LANES;
         }
         if x < stop {
-            unsafe { block::<S, P, FIELD, true>(&src, &dst, force, len, x, stop - x, wide) };
+            unsafe { block::<S, FIELD, true>(&src, &dst, force, len, x, stop - x, wide) };
             x = stop;
         }
         if wrap_hi {
@@ -1041,8 +1041,15 @@ impl<T: Real> Sweep<'_, T> {
 ///
 /// # Safety
 /// The pointers plus x must address the run's slots (see `run_one`).
+/// Software prefetch distance of the kernel, in registers: every load of a register also asks
+/// for the same stream `PF` registers (256 bytes) ahead. Aligned streams get no help from the
+/// split lines of misaligned ones, and the hardware prefetcher alone left the even step at about
+/// 0.8 of its rate with this (measured on the periodic 208 x 52 x 52 box, alternating, f64:
+/// 0 -> 162-166 MLUPS, 2 -> 153-180, 3 -> 194-196, 4 -> 198-209, 5 -> 203-205, 6 -> 187-196,
+/// 8 -> 171-172; f32 gains 5-10 %).
+const PF: usize = 4;
 #[inline(always)]
-unsafe fn block<S: Simd, const P: u8, const FIELD: bool, const PARTIAL: bool>(
+unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
     src: &[*mut S::Scalar; Q],
     dst: &[*mut S::Scalar; Q],
     force: *const S::Scalar,
@@ -1053,9 +1060,12 @@ unsafe fn block<S: Simd, const P: u8, const FIELD: bool, const PARTIAL: bool>(
 ) {
     let zero = S::splat(Default::default());
     let mut v = [zero; Q];
-    for q in 0..Q {
-        let i = q;
-        let vi = &mut v[i];
+    for (i, vi) in v.iter_mut().enumerate() {
+        // A prefetch never faults, wherever it points.
+        #[cfg(target_arch = "x86_64")]
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            src[i].wrapping_add(x + PF * S::LANES) as *const i8,
+        );
         *vi = if PARTIAL {
             S::load_partial(src[i].wrapping_add(x), n)
         } else {
@@ -1074,9 +1084,7 @@ unsafe fn block<S: Simd, const P: u8, const FIELD: bool, const PARTIAL: bool>(
         }
     }
     collide::<S, FIELD>(&mut v, &extra, k);
-    for q in 0..Q {
-        let i = q;
-        let vi = &v[i];
+    for (i, vi) in v.iter().enumerate() {
         if PARTIAL {
             vi.store_partial(dst[i].wrapping_add(x), n);
         } else {

@@ -857,8 +857,9 @@ impl<T: Real> Sweep<'_, T> {
         // only) are in range; see the module docs for why threads never share a slot.
         let aligned_end = |x: usize| (base + x).next_multiple_of(S::LANES) - base;
         // The incoming populations that cross the periodic boundary, read (one scalar each)
-        // before this row stores anything: a scalar load issued behind the row's vector stores
-        // stalls on false 4 KiB address aliasing with them.
+        // before this row stores anything: measured faster than reading them inside the row-end
+        // registers, where a scalar load waits behind the row's vector stores (probably false
+        // 4 KiB address aliasing with them).
         let mut wrap_in = [T::default(); Q];
         if wrap_lo || wrap_hi {
             let nx = self.nx as isize;

@@ -1,21 +1,15 @@
 //! Micro-timings of the coupling phases on the paper domain with warm caches, 1 and 2 threads
 //! (`cargo run --release -p squeeze-sim --example phases`); `validate -- bench` times whole steps.
-use squeeze_lattice::{FluidConfig, GeometryConfig};
+
 use squeeze_sim::ib::Window;
-use squeeze_sim::ContainerConfig;
+
 use std::time::Instant;
 fn main() {
     if std::env::args().nth(1).as_deref() == Some("inside") {
         return fluid_inside();
     }
-    let geom = GeometryConfig::constriction(208, 52, 52, 5.5, 100)
-        .resolve()
-        .unwrap();
-    let fluid = FluidConfig {
-        body_force: [1e-4, 0.0, 0.0],
-        ..FluidConfig::default()
-    };
-    let c = ContainerConfig::with_radius(8.0);
+    let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
+    let geom = geom.resolve().unwrap();
     let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
     for _ in 0..3 {
         sim.step().unwrap();
@@ -72,14 +66,8 @@ fn main() {
 #[allow(dead_code)]
 pub fn fluid_inside() {
     use squeeze_lattice::Fluid;
-    let geom = GeometryConfig::constriction(208, 52, 52, 5.5, 100)
-        .resolve()
-        .unwrap();
-    let fluid = FluidConfig {
-        body_force: [1e-4, 0.0, 0.0],
-        ..FluidConfig::default()
-    };
-    let c = ContainerConfig::with_radius(8.0);
+    let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
+    let geom = geom.resolve().unwrap();
     let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
     let mut bare = Fluid::from_config(&geom, &fluid).unwrap();
     for _ in 0..4 {

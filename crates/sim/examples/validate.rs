@@ -4,10 +4,9 @@
 //! cargo run --release -p squeeze-sim --example validate -- drag [R] [L]
 //! cargo run --release -p squeeze-sim --example validate -- shear [Ca] [R]
 
-use squeeze_lattice::{Duct, FluidConfig, GeometryConfig};
+use squeeze_lattice::Duct;
 use squeeze_sim::bench::coupled_overhead;
 use squeeze_sim::validation;
-use squeeze_sim::ContainerConfig;
 
 fn arg(k: usize, default: f64) -> f64 {
     std::env::args()
@@ -20,12 +19,7 @@ fn main() {
     let what = std::env::args().nth(1).unwrap_or_default();
     match what.as_str() {
         "bench" => {
-            let geom = GeometryConfig::constriction(208, 52, 52, 5.5, 100);
-            let fluid = FluidConfig {
-                body_force: [1e-4, 0.0, 0.0],
-                ..FluidConfig::default()
-            };
-            let mut c = ContainerConfig::with_radius(arg(2, 8.0));
+            let (geom, fluid, mut c) = squeeze_sim::bench::paper_case(arg(2, 8.0));
             c.faces = arg(3, 1280.0) as usize;
             let o = coupled_overhead(
                 &geom,
@@ -40,14 +34,8 @@ fn main() {
         "profile" => {
             use squeeze_sim::ib::Window;
             use std::time::Instant;
-            let geom = GeometryConfig::constriction(208, 52, 52, 5.5, 100)
-                .resolve()
-                .unwrap();
-            let fluid = FluidConfig {
-                body_force: [1e-4, 0.0, 0.0],
-                ..FluidConfig::default()
-            };
-            let c = ContainerConfig::with_radius(8.0);
+            let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
+            let geom = geom.resolve().unwrap();
             let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
             for _ in 0..4 {
                 sim.step().unwrap();

@@ -9,6 +9,19 @@ use crate::config::ContainerConfig;
 use crate::coupled::Coupled;
 use crate::SimError;
 
+/// The benchmark case of the coupling: the paper's domain (208 × 52 × 52, neck d = 5.5, L = 100),
+/// body force 1e-4 along x, and a default capsule of radius `r0`.
+pub fn paper_case(r0: f64) -> (GeometryConfig, FluidConfig, ContainerConfig) {
+    (
+        GeometryConfig::constriction(208, 52, 52, 5.5, 100),
+        FluidConfig {
+            body_force: [1e-4, 0.0, 0.0],
+            ..FluidConfig::default()
+        },
+        ContainerConfig::with_radius(r0),
+    )
+}
+
 /// Timings of [`coupled_overhead`].
 #[derive(Clone, Debug, Serialize)]
 pub struct Overhead {

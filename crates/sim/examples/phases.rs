@@ -1,13 +1,20 @@
-//! Micro-timings of the coupling phases on the paper domain with warm caches, 1 and 2 threads
-//! (`cargo run --release -p squeeze-sim --example phases`); `validate -- bench` times whole steps.
+//! Micro-timings of the coupling phases on the paper domain, 1 and 2 threads; `validate -- bench`
+//! times whole steps.
+//!
+//! cargo run --release -p squeeze-sim --example phases          # warm caches
+//! cargo run --release -p squeeze-sim --example phases -- cold  # a fluid step before the sampling,
+//!                                                               # as in a coupled step
+//! cargo run --release -p squeeze-sim --example phases -- inside
 
 use squeeze_sim::ib::Window;
 
 use std::time::Instant;
 fn main() {
-    if std::env::args().nth(1).as_deref() == Some("inside") {
+    let mode = std::env::args().nth(1).unwrap_or_default();
+    if mode == "inside" {
         return fluid_inside();
     }
+    let cold = mode == "cold";
     let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
     let geom = geom.resolve().unwrap();
     let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
@@ -22,7 +29,7 @@ fn main() {
             .unwrap();
         pool.install(|| {
             let mut w = Window::default();
-            let mut t = [0.0f64; 7];
+            let mut t = [0.0f64; 8];
             let n = 200;
             let cap = &mut sim.capsule;
             for _ in 0..n {
@@ -41,6 +48,11 @@ fn main() {
                 let s = Instant::now();
                 w.clear_in(&mut sim.fluid);
                 t[4] += s.elapsed().as_secs_f64();
+                if cold {
+                    let s = Instant::now();
+                    sim.fluid.step();
+                    t[7] += s.elapsed().as_secs_f64();
+                }
                 let s = Instant::now();
                 w.sample_velocity(&sim.fluid);
                 t[5] += s.elapsed().as_secs_f64();
@@ -49,7 +61,7 @@ fn main() {
                 t[6] += s.elapsed().as_secs_f64();
             }
             let names = [
-                "forces", "fit", "spread", "add", "clear", "sample", "interp",
+                "forces", "fit", "spread", "add", "clear", "sample", "interp", "fluid",
             ];
             let line: Vec<String> = names
                 .iter()
@@ -63,8 +75,7 @@ fn main() {
 
 /// Bare fluid steps against the coupled run's own fluid steps (its force field in place) and
 /// whole coupled steps, interleaved by AA cycle; medians.
-#[allow(dead_code)]
-pub fn fluid_inside() {
+fn fluid_inside() {
     use squeeze_lattice::Fluid;
     let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
     let geom = geom.resolve().unwrap();

@@ -85,14 +85,30 @@ impl<S: Simd> Consts<S> {
         let omm = p.omega_minus.to_f64();
         let srp = p.src_plus.to_f64();
         let srm = p.src_minus.to_f64();
-        let body = p.body.map(|b| b.to_f64());
+        // c.F w of the body force per pair, in the storage precision and in the order the
+        // forced path of `collide` computes it from a force field of zero, so that a node in a
+        // forced row with no force of its own gets exactly the unforced result.
+        let t = S::Scalar::from_f64;
+        let [bx, by, bz] = p.body;
+        let cf = [
+            t(0.0),
+            bx,
+            by,
+            bz,
+            bx + by,
+            bx - by,
+            bx + bz,
+            bx - bz,
+            by + bz,
+            by - bz,
+        ];
+        let (srp9, srm3) = (t(9.0 * srp), t(3.0 * srm));
         let mut cf9w = [s(0.0); PAIRS + 1];
         let mut cf3w = [s(0.0); PAIRS + 1];
         for k in 1..=PAIRS {
-            let c = crate::d3q19::C[k];
-            let cf = c[0] as f64 * body[0] + c[1] as f64 * body[1] + c[2] as f64 * body[2];
-            cf9w[k] = s(9.0 * srp * W[k] * cf);
-            cf3w[k] = s(3.0 * srm * W[k] * cf);
+            let cfw = cf[k] * t(if k <= 3 { W[1] } else { W[4] });
+            cf9w[k] = S::splat(srp9 * cfw);
+            cf3w[k] = S::splat(srm3 * cfw);
         }
         Consts {
             one: s(1.0),

@@ -70,6 +70,42 @@ struct Run {
     x1: u32,
 }
 
+/// Where in a row the force field may be non-zero: nodes `lo .. hi` (empty when `lo >= hi`).
+/// The kernel takes its forced path only for the registers that overlap the span, so a membrane
+/// costs the forced collision over its own width, not over whole rows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ForcedSpan {
+    pub lo: u32,
+    pub hi: u32,
+}
+
+impl ForcedSpan {
+    pub const NONE: ForcedSpan = ForcedSpan { lo: 0, hi: 0 };
+    /// Every node of a row of `nx`.
+    pub fn full(nx: usize) -> Self {
+        ForcedSpan {
+            lo: 0,
+            hi: nx as u32,
+        }
+    }
+    pub fn is_empty(self) -> bool {
+        self.lo >= self.hi
+    }
+    /// Grows the span to hold `lo .. hi`.
+    #[inline]
+    pub fn include(&mut self, lo: usize, hi: usize) {
+        if self.is_empty() {
+            *self = ForcedSpan {
+                lo: lo as u32,
+                hi: hi as u32,
+            };
+        } else {
+            self.lo = self.lo.min(lo as u32);
+            self.hi = self.hi.max(hi as u32);
+        }
+    }
+}
+
 /// The odd-step work of one row.
 #[derive(Clone, Copy, Debug)]
 struct RowWork {
@@ -106,7 +142,7 @@ pub struct Lattice<T: Real> {
     /// Per-node force density, SoA (x block, y block, z block, `stride` apart); empty until enabled.
     force: AlignedVec<T>,
     /// Rows (j + ny k) whose force field may be nonzero.
-    forced: Vec<bool>,
+    forced: Vec<ForcedSpan>,
     params: Params<T>,
     tau: f64,
     collision: Collision,
@@ -405,7 +441,7 @@ impl<T: Real> Lattice<T> {
     pub fn enable_force_field(&mut self) {
         if self.force.is_empty() {
             self.force = AlignedVec::zeroed(3 * self.stride);
-            self.forced = vec![false; self.geom.ny * self.geom.nz];
+            self.forced = vec![ForcedSpan::NONE; self.geom.ny * self.geom.nz];
         }
     }
     pub fn has_force_field(&self) -> bool {
@@ -416,14 +452,15 @@ impl<T: Real> Lattice<T> {
     pub fn clear_force_field(&mut self) {
         let nx = self.geom.nx;
         for row in 0..self.forced.len() {
-            if self.forced[row] {
+            let span = self.forced[row];
+            if !span.is_empty() {
                 for a in 0..3 {
                     let s = a * self.stride + row * nx;
-                    self.force[s..s + nx]
+                    self.force[s + span.lo as usize..s + span.hi as usize]
                         .iter_mut()
                         .for_each(|v| *v = T::default());
                 }
-                self.forced[row] = false;
+                self.forced[row] = ForcedSpan::NONE;
             }
         }
     }
@@ -434,7 +471,9 @@ impl<T: Real> Lattice<T> {
         if self.force.is_empty() {
             self.enable_force_field();
         }
-        self.forced[node / self.geom.nx] = true;
+        let nx = self.geom.nx;
+        let x = node % nx;
+        self.forced[node / nx].include(x, x + 1);
         for (a, fa) in f.iter().enumerate() {
             let v = &mut self.force[a * self.stride + node];
             *v += T::from_f64(*fa);
@@ -625,12 +664,14 @@ impl<T: Real> Lattice<T> {
     /// spreaders that know which rows they touch should use `force_field_rows_mut`.
     pub fn force_field_mut(&mut self) -> &mut [T] {
         self.enable_force_field();
-        self.forced.iter_mut().for_each(|r| *r = true);
+        let full = ForcedSpan::full(self.geom.nx);
+        self.forced.iter_mut().for_each(|r| *r = full);
         &mut self.force
     }
-    /// The force field and the per-row flags (row = j + ny k = node / nx): whoever writes into a
-    /// row must set its flag, or the kernel ignores the row's forces.
-    pub fn force_field_rows_mut(&mut self) -> (&mut [T], &mut [bool]) {
+    /// The force field and the per-row spans (row = j + ny k = node / nx, x = node % nx):
+    /// whoever writes into a row must grow its span over the nodes written, or the kernel
+    /// ignores their forces; outside its span a row's field must be zero.
+    pub fn force_field_rows_mut(&mut self) -> (&mut [T], &mut [ForcedSpan]) {
         self.enable_force_field();
         (&mut self.force, &mut self.forced)
     }
@@ -660,8 +701,8 @@ struct Sweep<'a, T> {
     row_off: &'a [[isize; Q]],
     inner: &'a [Run],
     edges: &'a [EdgeNode],
-    /// Rows that read the force field (empty without one).
-    forced: &'a [bool],
+    /// Per row, the nodes that read the force field (empty without one).
+    forced: &'a [ForcedSpan],
     wall_term: &'a [([T; Q], [T; Q])],
 }
 
@@ -782,7 +823,7 @@ impl<T: Real> Sweep<'_, T> {
                 let phase = if P == ODD { Phase::Odd } else { Phase::Pull };
                 let moving = !self.wall_term.is_empty();
                 for row in rows {
-                    let field = FIELD && self.forced[row.row as usize];
+                    let field = FIELD && !self.forced[row.row as usize].is_empty();
                     self.runs_generic::<S, P, FIELD>(
                         &self.inner[row.runs.0 as usize..row.runs.1 as usize],
                     );
@@ -805,10 +846,31 @@ impl<T: Real> Sweep<'_, T> {
     fn runs_generic<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(&self, runs: &[Run]) {
         let wide = Consts::<S>::new(&self.params);
         for r in runs {
-            if FIELD && self.forced[r.row as usize] {
-                self.run_one::<S, P, true>(r, &wide);
+            let span = if FIELD {
+                self.forced[r.row as usize]
             } else {
+                ForcedSpan::NONE
+            };
+            if span.is_empty() || span.hi <= r.x0 || span.lo >= r.x1 {
                 self.run_one::<S, P, false>(r, &wide);
+                continue;
+            }
+            // The forced path over the registers that overlap the span (so the split adds no
+            // partial registers), the plain one on either side.
+            let base = r.row as usize * self.nx;
+            let lanes = S::LANES;
+            let a = (((base + span.lo as usize) / lanes * lanes).max(base + r.x0 as usize) - base)
+                as u32;
+            let b = ((base + span.hi as usize)
+                .next_multiple_of(lanes)
+                .min(base + r.x1 as usize)
+                - base) as u32;
+            if a > r.x0 {
+                self.run_one::<S, P, false>(&Run { x1: a, ..*r }, &wide);
+            }
+            self.run_one::<S, P, true>(&Run { x0: a, x1: b, ..*r }, &wide);
+            if b < r.x1 {
+                self.run_one::<S, P, false>(&Run { x0: b, ..*r }, &wide);
             }
         }
     }

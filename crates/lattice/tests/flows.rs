@@ -422,3 +422,57 @@ fn x_wrap_matches_z_wrap() {
         assert!(a.iter().all(|v| v.is_finite()));
     }
 }
+
+/// The kernel takes its forced path only over the registers that overlap a row's forced span.
+/// Forces on short x-ranges (mid-row, at both row ends across the wrap, and next to the neck
+/// walls) must give exactly what the same field gives when every row is forced whole.
+#[test]
+fn forced_spans_match_whole_rows() {
+    fn go<T: Real>(pattern: Pattern) {
+        let mut cfg = GeometryConfig::constriction(61, 16, 16, 3.5, 14);
+        cfg.neck = NeckKind::Finite;
+        let geom = cfg.resolve().unwrap();
+        let make = || Lattice::<T>::new(&geom, 0.8, TRT, [2e-5, 0.0, 0.0], pattern);
+        let (mut spans, mut whole) = (make(), make());
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1e-3
+        };
+        // Mid-row, at the start (its links cross the wrap), at the end, one node, and one row
+        // with forces at both ends (its span is the whole row).
+        let rows = [
+            ((8, 8), 17..30),
+            ((7, 9), 0..3),
+            ((5, 8), 58..61),
+            ((8, 4), 40..41),
+            ((9, 7), 0..61),
+        ];
+        for ((y, z), xs) in rows {
+            for x in xs.filter(|&x| (y, z) != (9, 7) || !(3..58).contains(&x)) {
+                let node = spans.index(x, y, z);
+                if !spans.is_solid(node) {
+                    let f = [rnd(), rnd(), rnd()];
+                    spans.add_force(node, f);
+                    whole.add_force(node, f);
+                }
+            }
+        }
+        // Marks every row forced over its whole length.
+        whole.force_field_mut();
+        for step in 0..6 {
+            spans.step();
+            whole.step();
+            assert!(
+                spans.raw() == whole.raw(),
+                "{pattern:?} step {step}: forced spans differ from whole-row forcing"
+            );
+        }
+    }
+    for pattern in [Pattern::Aa, Pattern::Ab] {
+        go::<f64>(pattern);
+        go::<f32>(pattern);
+    }
+}

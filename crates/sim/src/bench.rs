@@ -6,7 +6,7 @@ use serde::Serialize;
 use squeeze_lattice::{Fluid, FluidConfig, GeometryConfig};
 
 use crate::config::ContainerConfig;
-use crate::coupled::Coupled;
+use crate::coupled::{Coupled, PhaseTimes};
 use crate::SimError;
 
 /// The benchmark case of the coupling: the paper's domain (208 × 52 × 52, neck d = 5.5, L = 100),
@@ -33,6 +33,8 @@ pub struct Overhead {
     pub coupled_step: f64,
     /// coupled / bare - 1.
     pub overhead: f64,
+    /// Mean seconds per coupled step in each phase (see [`PhaseTimes`]).
+    pub phases: PhaseTimes,
     pub fluid_nodes: usize,
     pub vertices: usize,
     pub steps: u64,
@@ -61,19 +63,25 @@ pub fn coupled_overhead(
         sim.step()?;
     }
     let cycles = (steps.max(2) / 2) as usize * repeats.max(1);
+    sim.reset_times();
     let mut t = [Vec::new(), Vec::new(), Vec::new()];
-    for _ in 0..cycles {
-        let s = Instant::now();
-        bare.run(2);
-        t[0].push(s.elapsed().as_secs_f64() / 2.0);
-        let s = Instant::now();
-        field.run(2);
-        t[1].push(s.elapsed().as_secs_f64() / 2.0);
-        let s = Instant::now();
-        sim.step()?;
-        sim.step()?;
-        t[2].push(s.elapsed().as_secs_f64() / 2.0);
-    }
+    // All three on a pool thread (as `Coupled::step` runs itself), so that neither side pays
+    // for handing its parallel sweeps to the pool from outside.
+    rayon::scope(|_| -> Result<(), SimError> {
+        for _ in 0..cycles {
+            let s = Instant::now();
+            bare.run(2);
+            t[0].push(s.elapsed().as_secs_f64() / 2.0);
+            let s = Instant::now();
+            field.run(2);
+            t[1].push(s.elapsed().as_secs_f64() / 2.0);
+            let s = Instant::now();
+            sim.step()?;
+            sim.step()?;
+            t[2].push(s.elapsed().as_secs_f64() / 2.0);
+        }
+        Ok(())
+    })?;
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
@@ -85,6 +93,7 @@ pub fn coupled_overhead(
         fluid_field_step: best[1],
         coupled_step: best[2],
         overhead: best[2] / best[0] - 1.0,
+        phases: sim.times.per_step(),
         fluid_nodes: bare.n_fluid(),
         vertices: sim.capsule.x.len(),
         steps: cycles as u64 * 2,

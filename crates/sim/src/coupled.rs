@@ -46,12 +46,52 @@ pub struct Capsule {
     dihedral: Vec<f64>,
 }
 
+/// Wall-clock seconds spent in each phase of [`Coupled::step`], summed over the steps (the
+/// summary reports them per step, so a user sees where a run's time goes).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct PhaseTimes {
+    /// Membrane forces, side by side with the window fit (clear and stencils).
+    pub forces_and_fit: f64,
+    /// Spreading the forces onto the window and adding them to the lattice force field.
+    pub spread: f64,
+    /// The lattice Boltzmann step.
+    pub fluid: f64,
+    /// Fluid velocity at the window cells.
+    pub sample: f64,
+    /// Interpolation to the nodes, the wall check and the node update.
+    pub advect: f64,
+    pub steps: u64,
+}
+
+impl PhaseTimes {
+    /// Average seconds per step of each phase.
+    pub fn per_step(&self) -> PhaseTimes {
+        let n = self.steps.max(1) as f64;
+        PhaseTimes {
+            forces_and_fit: self.forces_and_fit / n,
+            spread: self.spread / n,
+            fluid: self.fluid / n,
+            sample: self.sample / n,
+            advect: self.advect / n,
+            steps: self.steps,
+        }
+    }
+
+    /// Everything but the fluid step, per step.
+    pub fn coupling_per_step(&self) -> f64 {
+        let p = self.per_step();
+        p.forces_and_fit + p.spread + p.sample + p.advect
+    }
+}
+
 /// Fluid plus capsule.
 pub struct Coupled {
     pub fluid: Fluid,
     pub capsule: Capsule,
-    window: Window,
+    pub window: Window,
     fitted: bool,
+    /// Time per phase since construction (or the last [`Coupled::reset_times`]).
+    pub times: PhaseTimes,
 }
 
 fn unstable(step: u64, cause: String) -> SimError {
@@ -102,6 +142,7 @@ impl Coupled {
             capsule,
             window: Window::default(),
             fitted: false,
+            times: PhaseTimes::default(),
         })
     }
 
@@ -110,7 +151,21 @@ impl Coupled {
     }
 
     /// One coupled step (see the module docs). Errors are instabilities.
+    ///
+    /// The step's half-dozen parallel phases are short (tens of microseconds): called from a
+    /// thread outside the rayon pool, each would be handed to the pool and waited for, one
+    /// wake-up per phase. The whole step is handed over once instead, and its phases then run
+    /// on the pool's own threads.
     pub fn step(&mut self) -> Result<(), SimError> {
+        if rayon::current_thread_index().is_some() {
+            self.step_on_pool()
+        } else {
+            rayon::scope(|_| self.step_on_pool())
+        }
+    }
+
+    fn step_on_pool(&mut self) -> Result<(), SimError> {
+        let t0 = Instant::now();
         let cap = &mut self.capsule;
         // The membrane forces and the window (which depends on the positions only) are
         // independent: compute them side by side.
@@ -136,12 +191,22 @@ impl Coupled {
             },
         );
         cap.energies = energies;
+        let t1 = Instant::now();
         self.window.spread(cap.kernel, &cap.x, &cap.f);
         self.window.add_to(&mut self.fluid);
         self.fitted = true;
+        let t2 = Instant::now();
         self.fluid.step();
+        let t3 = Instant::now();
         let step = self.fluid.time();
-        self.window.sample_velocity(&self.fluid);
+        self.window.sample_velocity_own_force(&self.fluid);
+        let t4 = Instant::now();
+        let times = &mut self.times;
+        times.forces_and_fit += (t1 - t0).as_secs_f64();
+        times.spread += (t2 - t1).as_secs_f64();
+        times.fluid += (t3 - t2).as_secs_f64();
+        times.sample += (t4 - t3).as_secs_f64();
+        times.steps += 1;
         // Largest speed in the window (squared: one square root, not one per cell).
         let wmax = self
             .window
@@ -228,7 +293,13 @@ impl Coupled {
             }
             *x = next;
         }
+        self.times.advect += t4.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// Restarts the per-phase clocks.
+    pub fn reset_times(&mut self) {
+        self.times = PhaseTimes::default();
     }
 
     /// Mesh sanity: no collapsed (area below 1% of the reference) or folded (dihedral angle
@@ -508,6 +579,8 @@ pub struct CoupledSummary {
     /// Million fluid-node updates per second (this session of the run).
     pub mlups: f64,
     pub wall_seconds: f64,
+    /// Seconds per step of each phase of the coupled step (this session of the run).
+    pub phase_seconds: PhaseTimes,
     pub threads: usize,
     pub resumed_from: Option<u64>,
     pub fluid_nodes: usize,
@@ -991,6 +1064,7 @@ pub fn run_coupled(
         unstable: info,
         mlups: sim.fluid.n_fluid() as f64 * (steps - t0) as f64 / secs.max(1e-9) / 1e6,
         wall_seconds: secs,
+        phase_seconds: sim.times.per_step(),
         threads: rayon::current_num_threads(),
         resumed_from,
         fluid_nodes: sim.fluid.n_fluid(),

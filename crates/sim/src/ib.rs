@@ -23,7 +23,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use squeeze_lattice::d3q19::{opposite, C, Q, W};
-use squeeze_lattice::{Fluid, Geometry, Lattice, Pattern, Real};
+use squeeze_lattice::{Fluid, ForcedSpan, Geometry, Lattice, Pattern, Real};
 
 /// Discrete delta function (Peskin 2002).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -204,6 +204,82 @@ fn wrap1(v: i64, n: usize) -> i64 {
     }
 }
 
+/// Cells summed together by [`moments`].
+const LANES: usize = 8;
+
+/// `[rho, jx, jy, jz]` of `n <= LANES` consecutive cells whose population `i` sits at
+/// `f[starts[i] + k .. + n]`: per cell the sums of `Lattice::moments`, in its order (so the same
+/// values), with the cells side by side in vector registers. Compiled for the widest
+/// instruction set present (the choice is made once).
+#[inline]
+fn moments<T: Real>(f: &[T], starts: &[usize; Q], k: usize, n: usize) -> [[f64; LANES]; 4] {
+    #[inline(always)]
+    fn body<T: Real>(f: &[T], starts: &[usize; Q], k: usize, n: usize) -> [[f64; LANES]; 4] {
+        let mut acc = [[0.0f64; LANES]; 4];
+        for i in 0..Q {
+            let s = starts[i] + k;
+            let mut p = [0.0f64; LANES];
+            if n == LANES {
+                let src: &[T; LANES] = f[s..s + LANES].try_into().expect("a full register");
+                for l in 0..LANES {
+                    p[l] = W[i] + src[l].to_f64();
+                }
+            } else {
+                for (l, v) in f[s..s + n].iter().enumerate() {
+                    p[l] = W[i] + v.to_f64();
+                }
+            }
+            let (cx, cy, cz) = (C[i][0] as f64, C[i][1] as f64, C[i][2] as f64);
+            for l in 0..LANES {
+                acc[0][l] += p[l];
+                acc[1][l] += p[l] * cx;
+                acc[2][l] += p[l] * cy;
+                acc[3][l] += p[l] * cz;
+            }
+        }
+        acc
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512f")]
+        unsafe fn wide<T: Real>(
+            f: &[T],
+            starts: &[usize; Q],
+            k: usize,
+            n: usize,
+        ) -> [[f64; LANES]; 4] {
+            body(f, starts, k, n)
+        }
+        #[target_feature(enable = "avx2")]
+        unsafe fn mid<T: Real>(
+            f: &[T],
+            starts: &[usize; Q],
+            k: usize,
+            n: usize,
+        ) -> [[f64; LANES]; 4] {
+            body(f, starts, k, n)
+        }
+        static LEVEL: std::sync::OnceLock<u8> = std::sync::OnceLock::new();
+        let level = *LEVEL.get_or_init(|| {
+            if std::is_x86_feature_detected!("avx512f") {
+                2
+            } else if std::is_x86_feature_detected!("avx2") {
+                1
+            } else {
+                0
+            }
+        });
+        // SAFETY: the instruction set was detected at run time.
+        match level {
+            2 => unsafe { wide(f, starts, k, n) },
+            1 => unsafe { mid(f, starts, k, n) },
+            _ => body(f, starts, k, n),
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    body(f, starts, k, n)
+}
+
 /// Density and velocity `(sum f c + F/2)/rho` of a fluid node at `(x, y, z)`, the same values as
 /// `Lattice::moments` but using the voxel mask instead of the geometry's point test.
 #[inline]
@@ -376,6 +452,17 @@ pub struct Window {
     /// Velocity per cell.
     pub vel: Vec<[f64; 3]>,
     pub force: Vec<[f64; 3]>,
+    /// What the node map was made for: the box and the geometry (which determines the voxel
+    /// mask). The geometry does not change during a run and the box moves by one cell every
+    /// few dozen steps, so most fits keep the map.
+    map_key: Option<([i64; 3], [usize; 3], Geometry)>,
+    /// Whether some window cell is solid (else every stencil's wall normalisation is 1).
+    any_solid: bool,
+    /// Per cell: fluid, all neighbours fluid (the lattice's inner mask) and away from the x
+    /// ends, so its populations are plain contiguous runs. Made by the first sampling after a
+    /// new node map (`fast_valid`).
+    fast: Vec<bool>,
+    fast_valid: bool,
 }
 
 const SOLID: u32 = u32::MAX;
@@ -433,11 +520,39 @@ impl Window {
         self.origin = lo;
         self.dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1).max(0) as usize);
         let n = self.len();
-        self.node.resize(n, SOLID);
         self.need.clear();
         self.need.resize(n, false);
         self.vel.resize(n, [0.0; 3]);
         self.force.resize(n, [0.0; 3]);
+        let same = matches!(&self.map_key,
+            Some((o, d, g)) if *o == self.origin && *d == self.dims && g == geom);
+        if !same {
+            self.map(geom, solid);
+            self.map_key = Some((self.origin, self.dims, geom.clone()));
+        }
+        for (s, _, _) in &stencils {
+            for c in 0..s.n {
+                for b in 0..s.n {
+                    let row = self.cell([s.base[0], s.base[1] + b as i64, s.base[2] + c as i64]);
+                    self.need[row..row + s.n].iter_mut().for_each(|v| *v = true);
+                }
+            }
+        }
+        if self.any_solid {
+            stencils
+                .par_iter_mut()
+                .for_each(|(s, norm, _)| *norm = self.fluid_norm(s));
+        }
+        self.stencils = stencils;
+        self.kernel = Some(kernel);
+    }
+
+    /// Maps every cell of the box to its lattice node (`SOLID` for solid cells and cells
+    /// outside a wall-bounded domain).
+    fn map(&mut self, geom: &Geometry, solid: &[bool]) {
+        let n = self.len();
+        self.node.resize(n, SOLID);
+        self.fast_valid = false;
         let (py, pz) = geom.periodic_yz();
         let (nx, ny, nz) = (geom.nx as i64, geom.ny as i64, geom.nz as i64);
         let [d0, d1, _] = self.dims;
@@ -462,19 +577,7 @@ impl Window {
                 }
             }
         }
-        for (s, _, _) in &stencils {
-            for c in 0..s.n {
-                for b in 0..s.n {
-                    let row = self.cell([s.base[0], s.base[1] + b as i64, s.base[2] + c as i64]);
-                    self.need[row..row + s.n].iter_mut().for_each(|v| *v = true);
-                }
-            }
-        }
-        stencils
-            .par_iter_mut()
-            .for_each(|(s, norm, _)| *norm = self.fluid_norm(s));
-        self.stencils = stencils;
-        self.kernel = Some(kernel);
+        self.any_solid = self.node.contains(&SOLID);
     }
 
     /// The stencil and wall normalisation of point `k` at `p`: the one `fit` computed when the
@@ -495,18 +598,56 @@ impl Window {
     /// read as a contiguous run (memory-level parallelism), with the same summation order as
     /// `Lattice::moments`.
     pub fn sample_velocity(&mut self, fluid: &Fluid) {
-        fn go<T: Real>(w: &mut Window, l: &Lattice<T>) {
+        self.sample(fluid, false)
+    }
+
+    /// [`Window::sample_velocity`] for a lattice whose force field, at the window's cells, holds
+    /// exactly what [`Window::add_to`] put there from this window's force buffer (the field was
+    /// zero there before, as [`Window::clear_in`] leaves it): the half-force term then comes from
+    /// the buffer, rounded to the lattice's precision (the same values), instead of three more
+    /// scattered reads per cell. This is the coupled step's case.
+    pub fn sample_velocity_own_force(&mut self, fluid: &Fluid) {
+        self.sample(fluid, true)
+    }
+
+    fn sample(&mut self, fluid: &Fluid, own_force: bool) {
+        fn go<T: Real>(w: &mut Window, l: &Lattice<T>, own_force: bool) {
             let lay = Layout::of(l);
             let geom = l.geometry();
             let f = l.raw();
             let solid = l.solid_mask();
             let field = l.force_field();
             let body = l.body_force();
+            if !w.fast_valid {
+                let inner = l.inner_mask();
+                w.fast.clear();
+                w.fast.extend(w.node.iter().map(|&n| {
+                    let x = n as usize % lay.nx;
+                    n != SOLID && inner[n as usize] && x >= 1 && x + 1 < lay.nx
+                }));
+                w.fast_valid = true;
+            }
             let [d0, d1, _] = w.dims;
             let origin = w.origin;
             let nodes = &w.node;
             let need = &w.need;
-            let inner = l.inner_mask();
+            let fast_cell = &w.fast;
+            let own = &w.force;
+            // The force at a fluid cell: the body force plus the field (or the window's buffer,
+            // rounded as the field stores it).
+            let force_at = |cell: usize, n: usize| -> [f64; 3] {
+                let mut force = body;
+                if own_force {
+                    for (e, fe) in force.iter_mut().enumerate() {
+                        *fe += T::from_f64(own[cell][e]).to_f64();
+                    }
+                } else if !field.is_empty() {
+                    for (e, fe) in force.iter_mut().enumerate() {
+                        *fe += field[e * lay.stride + n].to_f64();
+                    }
+                }
+                force
+            };
             const CH: usize = 64;
             // Source row (x = 0 node index) of every direction for the gather, or None where it
             // lies outside a wall-bounded domain, and the moving-wall term per direction.
@@ -580,24 +721,35 @@ impl Window {
                               wall_cu: [f64; Q]| {
                 let z = origin[2] + (row / d1) as i64;
                 let x0 = origin[0].rem_euclid(lay.nx as i64) as usize;
+                let cells_of_row = row * d0..row * d0 + d0;
+                let need_r = &need[cells_of_row.clone()];
+                let fast_r = &fast_cell[cells_of_row];
+                let (Some(lo), Some(hi)) = (
+                    need_r.iter().position(|&b| b),
+                    need_r.iter().rposition(|&b| b),
+                ) else {
+                    out.iter_mut().for_each(|v| *v = [0.0; 3]);
+                    return;
+                };
                 // Cells whose node and all its neighbours are fluid, away from the x ends:
                 // every population is a contiguous run over such cells, so they take a
-                // vectorised path (same sums in the same order, so the same values).
+                // vectorised path (same sums in the same order, so the same values). Where
+                // the whole covered span of the row is such cells (away from walls, the usual
+                // case), it is one run, uncovered cells inside included (zeroed below).
+                let span = fast_r[lo..=hi].iter().all(|&b| b);
+                let fast = |a: usize| {
+                    if span {
+                        a >= lo && a <= hi
+                    } else {
+                        need_r[a] && fast_r[a]
+                    }
+                };
                 let xw_of = |a: usize| {
                     let mut x = x0 + a;
                     while x >= lay.nx {
                         x -= lay.nx;
                     }
                     x
-                };
-                let fast = |a: usize| {
-                    let cell = row * d0 + a;
-                    let xw = xw_of(a);
-                    need[cell]
-                        && nodes[cell] != SOLID
-                        && inner[nodes[cell] as usize]
-                        && xw >= 1
-                        && xw + 1 < lay.nx
                 };
                 let mut a = 0;
                 while a < d0 {
@@ -606,46 +758,42 @@ impl Window {
                         continue;
                     }
                     let mut b = a + 1;
-                    while b < d0 && b - a < CH && fast(b) {
+                    while b < d0 && fast(b) {
                         b += 1;
                     }
-                    let m = b - a;
                     let n0 = nodes[row * d0 + a] as usize;
                     let xa = xw_of(a);
-                    let mut rho = [0.0f64; CH];
-                    let (mut jx, mut jy, mut jz) = ([0.0f64; CH], [0.0f64; CH], [0.0f64; CH]);
-                    for i in 0..Q {
-                        let c = C[i];
-                        let start = if lay.local {
+                    let starts: [usize; Q] = std::array::from_fn(|i| {
+                        if lay.local {
                             i * lay.stride + n0
                         } else {
                             let slot = if lay.aa { opposite(i) } else { i };
                             // Interior cells have every source row (no wall beyond them).
                             let r = src_row[i].expect("an interior cell has all neighbours");
-                            slot * lay.stride + r + (xa as i64 - c[0] as i64) as usize
-                        };
-                        let src = &f[start..start + m];
-                        let (cx, cy, cz) = (c[0] as f64, c[1] as f64, c[2] as f64);
-                        for k in 0..m {
-                            let p = W[i] + src[k].to_f64();
-                            rho[k] += p;
-                            jx[k] += p * cx;
-                            jy[k] += p * cy;
-                            jz[k] += p * cz;
+                            slot * lay.stride + r + (xa as i64 - C[i][0] as i64) as usize
                         }
-                    }
-                    for k in 0..m {
-                        let n = n0 + k;
-                        let mut force = body;
-                        if !field.is_empty() {
-                            for (e, fe) in force.iter_mut().enumerate() {
-                                *fe += field[e * lay.stride + n].to_f64();
+                    });
+                    for k0 in (a..b).step_by(LANES) {
+                        let n = LANES.min(b - k0);
+                        let [rho, jx, jy, jz] = moments(f, &starts, k0 - a, n);
+                        for k in 0..n {
+                            let cell = k0 + k;
+                            if !need_r[cell] {
+                                out[cell] = [0.0; 3];
+                                continue;
                             }
+                            let force = force_at(row * d0 + cell, n0 + cell - a);
+                            let j = [jx[k], jy[k], jz[k]];
+                            out[cell] = [0, 1, 2].map(|e| (j[e] + 0.5 * force[e]) / rho[k]);
                         }
-                        let j = [jx[k], jy[k], jz[k]];
-                        out[a + k] = [0, 1, 2].map(|e| (j[e] + 0.5 * force[e]) / rho[k]);
                     }
                     a = b;
+                }
+                if span {
+                    // Nothing is left for the general path: only the uncovered ends.
+                    out[..lo].iter_mut().for_each(|v| *v = [0.0; 3]);
+                    out[hi + 1..].iter_mut().for_each(|v| *v = [0.0; 3]);
+                    return;
                 }
                 for start in (0..d0).step_by(CH) {
                     let m = CH.min(d0 - start);
@@ -707,13 +855,7 @@ impl Window {
                         } else if nodes[cell] == SOLID {
                             geom.wall_velocity_at(z)
                         } else {
-                            let n = nodes[cell] as usize;
-                            let mut force = body;
-                            if !field.is_empty() {
-                                for (b, fb) in force.iter_mut().enumerate() {
-                                    *fb += field[b * lay.stride + n].to_f64();
-                                }
-                            }
+                            let force = force_at(cell, nodes[cell] as usize);
                             [0, 1, 2].map(|b| (j[a][b] + 0.5 * force[b]) / rho[a])
                         };
                     }
@@ -747,8 +889,8 @@ impl Window {
                 });
         }
         match fluid {
-            Fluid::F64(l) => go(self, l),
-            Fluid::F32(l) => go(self, l),
+            Fluid::F64(l) => go(self, l, own_force),
+            Fluid::F32(l) => go(self, l, own_force),
         }
     }
 
@@ -760,22 +902,35 @@ impl Window {
             .enumerate()
             .for_each(|(k, (p, o))| {
                 let (s, norm) = self.stencil(kernel, k, *p);
-                let mut u = [0.0; 3];
+                // Per x offset a and component: sum over (b, c) of wbc * v, twelve contiguous
+                // values per stencil row; the x weights are applied once at the end.
+                let mut acc = [0.0f64; 12];
                 for c in 0..s.n {
                     for b in 0..s.n {
                         let wbc = s.w[1][b] * s.w[2][c];
                         let row =
                             self.cell([s.base[0], s.base[1] + b as i64, s.base[2] + c as i64]);
-                        for a in 0..s.n {
-                            if self.node[row + a] == SOLID {
-                                continue;
+                        let v = &self.vel[row..row + s.n];
+                        if self.any_solid {
+                            for (a, v) in v.iter().enumerate() {
+                                if self.node[row + a] != SOLID {
+                                    for e in 0..3 {
+                                        acc[3 * a + e] += wbc * v[e];
+                                    }
+                                }
                             }
-                            let w = s.w[0][a] * wbc * norm;
-                            let v = self.vel[row + a];
-                            u[0] += w * v[0];
-                            u[1] += w * v[1];
-                            u[2] += w * v[2];
+                        } else {
+                            for (acc, v) in acc.iter_mut().zip(v.as_flattened()) {
+                                *acc += wbc * v;
+                            }
                         }
+                    }
+                }
+                let mut u = [0.0; 3];
+                for a in 0..s.n {
+                    let wa = s.w[0][a] * norm;
+                    for e in 0..3 {
+                        u[e] += wa * acc[3 * a + e];
                     }
                 }
                 *o = u;
@@ -786,6 +941,9 @@ impl Window {
     /// (0 if it lies entirely in the solid), exactly 1 elsewhere.
     #[inline]
     fn fluid_norm(&self, s: &Stencil) -> f64 {
+        if !self.any_solid {
+            return 1.0;
+        }
         let mut wf = 0.0;
         let mut any_solid = false;
         for c in 0..s.n {
@@ -836,6 +994,7 @@ impl Window {
         let plane = d0 * d1;
         let origin = self.origin;
         let node = &self.node;
+        let any_solid = self.any_solid;
         let cell = |p: [i64; 3]| {
             let a = (p[0] - origin[0]) as usize;
             let b = (p[1] - origin[1]) as usize;
@@ -854,6 +1013,10 @@ impl Window {
                     if z0 >= z_hi || z0 + s.n as i64 <= z_lo {
                         continue;
                     }
+                    // The x weights (renormalised) times the force, once per point: each tap
+                    // of a row is then wbc * fa, twelve contiguous values for a whole row of
+                    // the 4-point stencil.
+                    let fa: [f64; 12] = std::array::from_fn(|j| (s.w[0][j / 3] * norm) * f[j % 3]);
                     for c in 0..s.n {
                         let zc = z0 + c as i64;
                         if zc < z_lo || zc >= z_hi {
@@ -862,15 +1025,19 @@ impl Window {
                         for b in 0..s.n {
                             let wbc = s.w[1][b] * s.w[2][c];
                             let row = cell([s.base[0], s.base[1] + b as i64, s.base[2] + c as i64]);
-                            for a in 0..s.n {
-                                if node[row + a] == SOLID {
-                                    continue;
+                            let g = &mut chunk[row - first..row - first + s.n];
+                            if any_solid {
+                                for (a, g) in g.iter_mut().enumerate() {
+                                    if node[row + a] != SOLID {
+                                        for k in 0..3 {
+                                            g[k] += wbc * fa[3 * a + k];
+                                        }
+                                    }
                                 }
-                                let w = s.w[0][a] * wbc * norm;
-                                let g = &mut chunk[row + a - first];
-                                g[0] += w * f[0];
-                                g[1] += w * f[1];
-                                g[2] += w * f[2];
+                            } else {
+                                for (g, fa) in g.as_flattened_mut().iter_mut().zip(&fa) {
+                                    *g += wbc * fa;
+                                }
                             }
                         }
                     }
@@ -887,7 +1054,7 @@ impl Window {
             let (field, forced) = l.force_field_rows_mut();
             w.for_each_row(nx, |row, cells| {
                 let Some(row) = row else { return };
-                forced[row] = false;
+                forced[row] = ForcedSpan::NONE;
                 for (&n, _) in cells.filter(|(&n, &need)| need && n != SOLID) {
                     for a in 0..3 {
                         field[a * stride + n as usize] = T::default();
@@ -902,14 +1069,16 @@ impl Window {
     }
 
     /// Adds the window's force buffer to the lattice force field on fluid nodes (the share on
-    /// solid cells is dropped: the wall carries it) and flags the rows it touches.
+    /// solid cells is dropped: the wall carries it) and grows the forced span of the rows it
+    /// touches over the nodes written (the whole row where the window wraps around x).
     pub fn add_to(&self, fluid: &mut Fluid) {
         fn go<T: Real>(w: &Window, l: &mut Lattice<T>) {
             let (nx, stride) = (l.geometry().nx, l.stride());
             let (field, forced) = l.force_field_rows_mut();
             let mut k = 0;
             w.for_each_row(nx, |row, cells| {
-                let mut any = false;
+                let start = row.map_or(0, |r| r * nx);
+                let (mut lo, mut hi) = (usize::MAX, 0);
                 for (&n, &need) in cells {
                     // Cells no stencil covers hold no force.
                     if need && n != SOLID {
@@ -917,12 +1086,14 @@ impl Window {
                         for a in 0..3 {
                             field[a * stride + n as usize] += T::from_f64(f[a]);
                         }
-                        any = true;
+                        let x = n as usize - start;
+                        lo = lo.min(x);
+                        hi = hi.max(x + 1);
                     }
                     k += 1;
                 }
-                if let (true, Some(row)) = (any, row) {
-                    forced[row] = true;
+                if let (true, Some(row)) = (lo < hi, row) {
+                    forced[row].include(lo, hi);
                 }
             });
         }
@@ -1171,9 +1342,15 @@ mod tests {
 
     #[test]
     fn parallel_spreading_is_bit_identical_to_a_serial_sweep() {
-        let geom = GeometryConfig::plain(24, 20, 20, Duct::Square)
-            .resolve()
-            .unwrap();
+        // In a duct (cells next to the walls: the masked path) and a periodic box (no solid
+        // cell in the window: the path without masks).
+        for duct in [Duct::Square, Duct::Periodic] {
+            spreading_matches_serial(duct);
+        }
+    }
+
+    fn spreading_matches_serial(duct: Duct) {
+        let geom = GeometryConfig::plain(24, 20, 20, duct).resolve().unwrap();
         let fluid = Fluid::from_config(&geom, &FluidConfig::default()).unwrap();
         let mut s = 17;
         let pts = cloud(&mut s, 300, 0.3, 18.0);
@@ -1187,6 +1364,7 @@ mod tests {
             let mut w = Window::default();
             w.fit(Kernel::Peskin4, &pts, fluid.geometry(), fluid.solid_mask());
             pool.install(|| w.spread(Kernel::Peskin4, &pts, &forces));
+            assert_eq!(w.any_solid, duct != Duct::Periodic);
             results.push(w);
         }
         // Serial reference in vertex order.
@@ -1200,9 +1378,9 @@ mod tests {
                     let row = w.cell([st.base[0], st.base[1] + b as i64, st.base[2] + c as i64]);
                     for a in 0..st.n {
                         if w.node[row + a] != SOLID {
-                            let wt = st.w[0][a] * (st.w[1][b] * st.w[2][c]) * norm;
+                            let wbc = st.w[1][b] * st.w[2][c];
                             for k in 0..3 {
-                                reference[row + a][k] += wt * f[k];
+                                reference[row + a][k] += wbc * ((st.w[0][a] * norm) * f[k]);
                             }
                         }
                     }

@@ -230,6 +230,8 @@ pub struct Workspace {
     va: Vec<f64>,
     theta: Vec<f64>,
     len: Vec<f64>,
+    /// Bending forces, summed apart from the other terms (see `Membrane::eval`).
+    bend: Vec<[f64; 3]>,
 }
 
 impl Workspace {
@@ -487,10 +489,52 @@ impl Membrane {
     ) -> Energies {
         let m = &self.moduli;
         let mut e = Energies::default();
-        if on[0] && (m.kappa_s != 0.0 || m.kappa_alpha != 0.0) {
+        let strain_on = on[0] && (m.kappa_s != 0.0 || m.kappa_alpha != 0.0);
+        let bending_on = on[1] && m.kappa_b != 0.0;
+        if let (Some(f), true) = (f.as_deref_mut(), bending_on) {
+            // Bending (the costliest term) into its own buffer, side by side with the strain
+            // and penalty terms, then added: the same sums in the same order whatever the
+            // number of threads.
+            let mut bend = std::mem::take(&mut ws.bend);
+            bend.clear();
+            bend.resize(x.len(), [0.0; 3]);
+            // (Bending first: the calling thread starts on it at once, the shorter rest waits
+            // for a free thread.)
+            let (bending, (strain, penalties)) = rayon::join(
+                || self.bending_term(x, Some(&mut bend), ws),
+                || {
+                    let strain = if strain_on {
+                        self.strain_term(x, Some(&mut *f))
+                    } else {
+                        0.0
+                    };
+                    (
+                        strain,
+                        self.penalty_terms(x, Some(&mut *f), [on[2], on[3], on[4]]),
+                    )
+                },
+            );
+            for (f, b) in f.iter_mut().zip(&bend) {
+                for d in 0..3 {
+                    f[d] += b[d];
+                }
+            }
+            ws.bend = bend;
+            e.strain = strain;
+            e.bending = bending;
+            let (ev, ea, el, area, vol) = penalties;
+            e.volume = ev;
+            e.area = ea;
+            e.area_local = el;
+            e.mesh_area = area;
+            e.mesh_volume = vol;
+            e.total = e.strain + e.bending + e.volume + e.area + e.area_local;
+            return e;
+        }
+        if strain_on {
             e.strain = self.strain_term(x, f.as_deref_mut());
         }
-        if on[1] && m.kappa_b != 0.0 {
+        if bending_on {
             e.bending = self.bending_term(x, f.as_deref_mut(), ws);
         }
         let (ev, ea, el, area, vol) = self.penalty_terms(x, f, [on[2], on[3], on[4]]);
@@ -625,7 +669,9 @@ impl Membrane {
                 energy
             }
             BendingModel::Julicher { .. } | BendingModel::JulicherReference => {
-                let Workspace { vm, va, theta, len } = ws;
+                let Workspace {
+                    vm, va, theta, len, ..
+                } = ws;
                 vm.iter_mut().for_each(|v| *v = 0.0);
                 va.iter_mut().for_each(|v| *v = 0.0);
                 for (n, e) in self.edges.iter().enumerate() {

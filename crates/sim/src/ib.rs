@@ -79,6 +79,20 @@ impl Kernel {
     /// `support()` are zero).
     #[inline]
     pub fn stencil_1d(self, x: f64) -> (i64, [f64; 4]) {
+        if self == Kernel::Peskin4 {
+            // With r = x - floor(x), the four distances 1 + r, r, 1 - r, 2 - r all give the
+            // same root sqrt(1 + 4r - 4r^2) in phi: one square root instead of four.
+            let fl = x.floor();
+            let r = x - fl;
+            let q = (1.0 + 4.0 * r - 4.0 * r * r).sqrt();
+            let w = [
+                (3.0 - 2.0 * r - q) / 8.0,
+                (3.0 - 2.0 * r + q) / 8.0,
+                (1.0 + 2.0 * r + q) / 8.0,
+                ((1.0 + 2.0 * r - q) / 8.0).max(0.0),
+            ];
+            return (fl as i64 - 1, w);
+        }
         let base = match self {
             Kernel::Peskin4 => x.floor() as i64 - 1,
             Kernel::Peskin3 => (x + 0.5).floor() as i64 - 1,
@@ -1170,8 +1184,8 @@ mod tests {
     fn weights_sum_to_one_and_first_moment_vanishes() {
         let mut s = 7;
         for k in KERNELS {
-            for _ in 0..1000 {
-                let x = 3.0 + 10.0 * rng(&mut s);
+            let xs: Vec<f64> = (0..1000).map(|_| 3.0 + 10.0 * rng(&mut s)).collect();
+            for x in xs.into_iter().chain([4.0, 7.5]) {
                 let (base, w) = k.stencil_1d(x);
                 let sum: f64 = w.iter().sum();
                 let m1: f64 = w
@@ -1182,6 +1196,11 @@ mod tests {
                 assert!((sum - 1.0).abs() < 1e-14, "{k:?} sum {sum} at {x}");
                 assert!(m1.abs() < 1e-14, "{k:?} first moment {m1} at {x}");
                 assert!(w.iter().all(|&w| w >= 0.0));
+                // The same weights as phi at each node's distance (Peskin4 has its own form).
+                for (a, w) in w.iter().enumerate().take(k.support()) {
+                    let p = k.phi(x - (base + a as i64) as f64);
+                    assert!((w - p).abs() < 1e-15, "{k:?} weight {a} at {x}: {w} vs {p}");
+                }
                 // The nodes outside the stencil would get zero weight.
                 assert_eq!(k.phi(x - (base - 1) as f64), 0.0);
                 assert_eq!(k.phi(x - (base + k.support() as i64) as f64), 0.0);

@@ -823,18 +823,28 @@ impl<T: Real> Sweep<'_, T> {
                 let phase = if P == ODD { Phase::Odd } else { Phase::Pull };
                 let moving = !self.wall_term.is_empty();
                 for row in rows {
-                    let field = FIELD && !self.forced[row.row as usize].is_empty();
+                    let span = if FIELD {
+                        self.forced[row.row as usize]
+                    } else {
+                        ForcedSpan::NONE
+                    };
                     self.runs_generic::<S, P, FIELD>(
                         &self.inner[row.runs.0 as usize..row.runs.1 as usize],
                     );
+                    // Edge nodes read the field only inside the span (elsewhere it is zero, and
+                    // its lines, next to the walls far from a membrane, are never in cache).
+                    let start = row.row as usize * self.nx;
                     for e in row.edges.0 as usize..row.edges.1 as usize {
                         let term = if moving {
                             Some(&self.wall_term[e])
                         } else {
                             None
                         };
+                        let edge = &self.edges[e];
+                        let x = edge.node as usize - start;
+                        let field = x >= span.lo as usize && x < span.hi as usize;
                         // SAFETY: edge nodes are fluid, their neighbour indices precomputed in range.
-                        unsafe { self.edge_node(&self.edges[e], term, phase, field, &k) };
+                        unsafe { self.edge_node(edge, term, phase, field, &k) };
                     }
                 }
             }
@@ -852,34 +862,22 @@ impl<T: Real> Sweep<'_, T> {
                 ForcedSpan::NONE
             };
             if span.is_empty() || span.hi <= r.x0 || span.lo >= r.x1 {
-                self.run_one::<S, P, false>(r, &wide);
-                continue;
-            }
-            // The forced path over the registers that overlap the span (so the split adds no
-            // partial registers), the plain one on either side.
-            let base = r.row as usize * self.nx;
-            let lanes = S::LANES;
-            let a = (((base + span.lo as usize) / lanes * lanes).max(base + r.x0 as usize) - base)
-                as u32;
-            let b = ((base + span.hi as usize)
-                .next_multiple_of(lanes)
-                .min(base + r.x1 as usize)
-                - base) as u32;
-            if a > r.x0 {
-                self.run_one::<S, P, false>(&Run { x1: a, ..*r }, &wide);
-            }
-            self.run_one::<S, P, true>(&Run { x0: a, x1: b, ..*r }, &wide);
-            if b < r.x1 {
-                self.run_one::<S, P, false>(&Run { x0: b, ..*r }, &wide);
+                self.run_one::<S, P, false>(r, &wide, span);
+            } else {
+                self.run_one::<S, P, true>(r, &wide, span);
             }
         }
     }
 
     #[inline(always)]
+    /// With `FIELD`, the registers that overlap `span` take the forced path, the others the
+    /// plain one (one walk along the run: splitting it into separate runs restarted the
+    /// prefetch streams and cost more than the forced path over whole rows).
     fn run_one<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
         &self,
         r: &Run,
         wide: &Consts<S>,
+        span: ForcedSpan,
     ) {
         let base = r.row as usize * self.nx;
         let off = &self.row_off[r.row as usize];
@@ -906,6 +904,26 @@ impl<T: Real> Sweep<'_, T> {
             _ => at(g, i, 0),
         });
         let force = self.ptrs.force.wrapping_add(base);
+        // Whether the register of `n` nodes from x overlaps the forced span.
+        let forced = |x: usize, n: usize| FIELD && x + n > span.lo as usize && x < span.hi as usize;
+        // The span's force lines, asked for before the sweep reaches them (a few registers of a
+        // row give the hardware prefetcher no stream to follow).
+        #[cfg(target_arch = "x86_64")]
+        if FIELD {
+            let per_line = 64 / std::mem::size_of::<T>();
+            for a in 0..3 {
+                let mut x = span.lo as usize;
+                while x < (span.hi as usize).next_multiple_of(per_line) {
+                    // SAFETY: a prefetch never faults.
+                    unsafe {
+                        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                            force.wrapping_add(a * len + x) as *const i8,
+                        )
+                    };
+                    x += per_line;
+                }
+            }
+        }
         let mut x = r.x0 as usize;
         let end = r.x1 as usize;
         // A partial register up to the next register boundary (so the vector accesses of the
@@ -939,7 +957,13 @@ impl<T: Real> Sweep<'_, T> {
             let n = (((base + x) / S::LANES + 1) * S::LANES - base - x).min(end - x);
             let hi = wrap_hi && x + n == end;
             unsafe {
-                self.block_wrap::<S, P, FIELD>(&src, &dst, &wrap_in, force, x, n, wide, true, hi)
+                if forced(x, n) {
+                    self.block_wrap::<S, P, true>(&src, &dst, &wrap_in, force, x, n, wide, true, hi)
+                } else {
+                    self.block_wrap::<S, P, false>(
+                        &src, &dst, &wrap_in, force, x, n, wide, true, hi,
+                    )
+                }
             };
             x += n;
             if x == end {
@@ -954,30 +978,47 @@ impl<T: Real> Sweep<'_, T> {
         };
         let head = aligned_end(x).min(stop) - x;
         if head > 0 {
-            unsafe { block::<S, FIELD, true>(&src, &dst, force, len, x, head, wide) };
+            unsafe {
+                if forced(x, head) {
+                    block::<S, true, true>(&src, &dst, force, len, x, head, wide)
+                } else {
+                    block::<S, false, true>(&src, &dst, force, len, x, head, wide)
+                }
+            };
             x += head;
         }
         while x + S::LANES <= stop {
-            unsafe { block::<S, FIELD, false>(&src, &dst, force, len, x, S::LANES, wide) };
+            unsafe {
+                if forced(x, S::LANES) {
+                    block::<S, true, false>(&src, &dst, force, len, x, S::LANES, wide)
+                } else {
+                    block::<S, false, false>(&src, &dst, force, len, x, S::LANES, wide)
+                }
+            };
             x += S::LANES;
         }
         if x < stop {
-            unsafe { block::<S, FIELD, true>(&src, &dst, force, len, x, stop - x, wide) };
+            unsafe {
+                if forced(x, stop - x) {
+                    block::<S, true, true>(&src, &dst, force, len, x, stop - x, wide)
+                } else {
+                    block::<S, false, true>(&src, &dst, force, len, x, stop - x, wide)
+                }
+            };
             x = stop;
         }
         if wrap_hi {
+            let n = end - x;
             unsafe {
-                self.block_wrap::<S, P, FIELD>(
-                    &src,
-                    &dst,
-                    &wrap_in,
-                    force,
-                    x,
-                    end - x,
-                    wide,
-                    false,
-                    true,
-                )
+                if forced(x, n) {
+                    self.block_wrap::<S, P, true>(
+                        &src, &dst, &wrap_in, force, x, n, wide, false, true,
+                    )
+                } else {
+                    self.block_wrap::<S, P, false>(
+                        &src, &dst, &wrap_in, force, x, n, wide, false, true,
+                    )
+                }
             };
         }
     }

@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use serde::Serialize;
-use squeeze_lattice::{Fluid, FluidConfig, GeometryConfig};
+use squeeze_lattice::{Fluid, FluidConfig, ForcedSpan, GeometryConfig};
 
 use crate::config::ContainerConfig;
 use crate::coupled::{Coupled, PhaseTimes};
@@ -33,6 +33,15 @@ pub struct Overhead {
     pub coupled_step: f64,
     /// coupled / bare - 1.
     pub overhead: f64,
+    /// Seconds per fluid step of the coupled run's own lattice with its forces switched off
+    /// (the same memory as the coupled step: two lattices of the same size differ by a few
+    /// per cent in speed, depending on where their pages landed).
+    pub own_fluid_step: f64,
+    /// coupled / own bare - 1: the coupling's cost, free of that placement effect.
+    pub own_overhead: f64,
+    /// Median seconds of the fluid step inside the coupled steps (the phase means below are
+    /// means, which a noisy machine pulls up).
+    pub coupled_fluid_step: f64,
     /// Mean seconds per coupled step in each phase (see [`PhaseTimes`]).
     pub phases: PhaseTimes,
     pub fluid_nodes: usize,
@@ -40,11 +49,12 @@ pub struct Overhead {
     pub steps: u64,
 }
 
-/// Times bare fluid steps, bare steps with the (zero) force field enabled, and coupled steps on
-/// `geometry` with the capsule `container`, interleaved two steps (one AA cycle) at a time so
-/// that all three see the same machine: `repeats` rounds of `steps` cycles each, and the
-/// median cycle of each kind is reported (per step). Interleaving this finely keeps the ratio
-/// stable on a machine whose speed drifts from second to second.
+/// Times bare fluid steps, bare steps with the (zero) force field enabled, coupled steps on
+/// `geometry` with the capsule `container`, and the coupled run's own lattice stepped without
+/// its forces, interleaved two timed steps (one AA cycle) at a time, each after two untimed
+/// steps of the same kind, so that all see the same machine: `repeats` rounds of `steps`
+/// cycles each, and the median cycle of each kind is reported (per step). Interleaving this
+/// finely keeps the ratio stable on a machine whose speed drifts from second to second.
 pub fn coupled_overhead(
     geometry: &GeometryConfig,
     fluid: &FluidConfig,
@@ -64,21 +74,43 @@ pub fn coupled_overhead(
     }
     let cycles = (steps.max(2) / 2) as usize * repeats.max(1);
     sim.reset_times();
-    let mut t = [Vec::new(), Vec::new(), Vec::new()];
+    let mut t = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+    let mut saved = Vec::new();
     // All three on a pool thread (as `Coupled::step` runs itself), so that neither side pays
     // for handing its parallel sweeps to the pool from outside.
     rayon::scope(|_| -> Result<(), SimError> {
         for _ in 0..cycles {
+            // Each kind of step is timed after two untimed steps of its own: the first steps
+            // on a lattice after another lattice's are slower (its lines and pages are no
+            // longer cached), which a real run never sees.
+            bare.run(2);
             let s = Instant::now();
             bare.run(2);
             t[0].push(s.elapsed().as_secs_f64() / 2.0);
+            field.run(2);
             let s = Instant::now();
             field.run(2);
             t[1].push(s.elapsed().as_secs_f64() / 2.0);
+            sim.step()?;
+            sim.step()?;
+            let fluid_before = sim.times.fluid;
             let s = Instant::now();
             sim.step()?;
             sim.step()?;
             t[2].push(s.elapsed().as_secs_f64() / 2.0);
+            t[4].push((sim.times.fluid - fluid_before) / 2.0);
+            // The coupled run's lattice alone: its forced spans set aside (the kernel then
+            // ignores the field), steps, spans restored. The fluid runs four steps ahead of
+            // the membrane, which changes nothing for the timing.
+            let spans = forced_spans(&mut sim.fluid);
+            saved.clear();
+            saved.extend_from_slice(spans);
+            spans.fill(ForcedSpan::NONE);
+            sim.fluid.run(2);
+            let s = Instant::now();
+            sim.fluid.run(2);
+            t[3].push(s.elapsed().as_secs_f64() / 2.0);
+            forced_spans(&mut sim.fluid).copy_from_slice(&saved);
         }
         Ok(())
     })?;
@@ -86,16 +118,33 @@ pub fn coupled_overhead(
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let [mut a, mut b, mut c] = t;
-    let best = [median(&mut a), median(&mut b), median(&mut c)];
+    let [mut a, mut b, mut c, mut d, mut e] = t;
+    let best = [
+        median(&mut a),
+        median(&mut b),
+        median(&mut c),
+        median(&mut d),
+        median(&mut e),
+    ];
     Ok(Overhead {
         fluid_step: best[0],
         fluid_field_step: best[1],
         coupled_step: best[2],
         overhead: best[2] / best[0] - 1.0,
+        own_fluid_step: best[3],
+        own_overhead: best[2] / best[3] - 1.0,
+        coupled_fluid_step: best[4],
         phases: sim.times.per_step(),
         fluid_nodes: bare.n_fluid(),
         vertices: sim.capsule.x.len(),
         steps: cycles as u64 * 2,
     })
+}
+
+/// The lattice's per-row forced spans.
+fn forced_spans(fluid: &mut Fluid) -> &mut [ForcedSpan] {
+    match fluid {
+        Fluid::F64(l) => l.force_field_rows_mut().1,
+        Fluid::F32(l) => l.force_field_rows_mut().1,
+    }
 }

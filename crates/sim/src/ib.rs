@@ -1253,6 +1253,55 @@ mod tests {
     }
 
     #[test]
+    fn own_force_sampling_equals_reading_the_field() {
+        // The coupled step's sequence (clear, fit, spread, add, fluid step, sample) with points
+        // that move, in a duct with a neck (walls in the window) and a periodic box, f64 and
+        // f32: the window's own buffer gives exactly what the lattice's field gives.
+        for precision in [Precision::F64, Precision::F32] {
+            for duct in [Duct::Square, Duct::Periodic] {
+                let mut g = GeometryConfig::plain(20, 14, 14, duct);
+                if duct == Duct::Square {
+                    g.neck = squeeze_lattice::NeckKind::Finite;
+                    g.neck_radius = Some(3.5);
+                    g.neck_length = Some(6);
+                }
+                let geom = g.resolve().unwrap();
+                let cfg = FluidConfig {
+                    body_force: [1e-4, 0.0, 0.0],
+                    precision,
+                    ..FluidConfig::default()
+                };
+                let mut fluid = Fluid::from_config(&geom, &cfg).unwrap();
+                fluid.enable_force_field();
+                let mut s = 11;
+                let mut pts = cloud(&mut s, 40, 3.0, 8.0);
+                let mut w = Window::default();
+                for step in 0..5 {
+                    if step > 0 {
+                        w.clear_in(&mut fluid);
+                    }
+                    for p in pts.iter_mut() {
+                        p[0] += 0.3;
+                    }
+                    let f = cloud(&mut s, pts.len(), -1e-3, 2e-3);
+                    w.fit(Kernel::Peskin4, &pts, fluid.geometry(), fluid.solid_mask());
+                    w.spread(Kernel::Peskin4, &pts, &f);
+                    w.add_to(&mut fluid);
+                    fluid.step();
+                    w.sample_velocity(&fluid);
+                    let from_field = w.vel.clone();
+                    w.sample_velocity_own_force(&fluid);
+                    assert!(from_field.iter().any(|v| v[0] != 0.0));
+                    assert_eq!(
+                        from_field, w.vel,
+                        "{precision:?} {duct:?} step {step}: own force differs from the field"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn linear_field_is_interpolated_exactly() {
         let fluid = periodic_fluid(16);
         let mut s = 11;

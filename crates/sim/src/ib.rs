@@ -15,10 +15,12 @@
 //!
 //! # Performance and determinism
 //! All work happens on a window: the bounding box of the membrane grown by the kernel reach. Fluid
-//! velocities are evaluated once per window node (not once per node-stencil pair), the force is
-//! accumulated into the window serially in vertex order and then added to the lattice's force
-//! field with `add_force` (the lattice tracks the rows that hold a force, so clearing and the
-//! forced collision cost scale with the membrane, not the domain). The result is independent of the thread count: every parallel loop computes independent per-item values.
+//! velocities are evaluated once per covered window cell (not once per node-stencil pair), the
+//! force is accumulated into the window in vertex order (in parallel over z slabs, each cell
+//! summed by one thread) and then added to the lattice's force field at the covered cells, growing
+//! each row's forced span over them (so clearing and the forced collision cost scale with the
+//! membrane, not the domain). The result is independent of the thread count: every parallel loop
+//! computes independent per-item values.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -1061,7 +1063,7 @@ impl Window {
     }
 
     /// Zeroes the lattice force field where [`Window::add_to`] put this window's forces (the
-    /// field is zero everywhere else), and unflags those rows.
+    /// field is zero everywhere else), and empties those rows' forced spans.
     pub fn clear_in(&self, fluid: &mut Fluid) {
         fn go<T: Real>(w: &Window, l: &mut Lattice<T>) {
             let (nx, stride) = (l.geometry().nx, l.stride());

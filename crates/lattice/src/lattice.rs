@@ -713,9 +713,11 @@ enum Work<'a> {
     Rows(&'a [RowWork]),
 }
 
-/// Instruction sets the kernels are compiled for; the best one present is picked at run time.
-#[derive(Clone, Copy)]
-enum Isa {
+/// Instruction sets the kernels are compiled for; the best one present is picked at run time
+/// (once; `SQUEEZE_NO_AVX512` set in the environment skips AVX-512). Other crates' vector code
+/// follows the same choice through [`isa`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
     #[cfg(target_arch = "x86_64")]
     Avx512,
     #[cfg(target_arch = "x86_64")]
@@ -723,7 +725,8 @@ enum Isa {
     Generic,
 }
 
-fn isa() -> Isa {
+/// The instruction set the kernels use on this machine.
+pub fn isa() -> Isa {
     static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
     *ISA.get_or_init(detect_isa)
 }

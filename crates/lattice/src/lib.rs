@@ -17,5 +17,5 @@ pub mod simd;
 pub use config::{ConfigError, FluidConfig, Precision};
 pub use dynamic::Fluid;
 pub use geometry::{Duct, Geometry, GeometryConfig, Neck, NeckKind};
-pub use lattice::{isa_name, Collision, ForcedSpan, Lattice, Pattern};
+pub use lattice::{isa, isa_name, Collision, ForcedSpan, Isa, Lattice, Pattern};
 pub use real::Real;

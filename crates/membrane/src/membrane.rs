@@ -491,7 +491,7 @@ impl Membrane {
         let mut e = Energies::default();
         let strain_on = on[0] && (m.kappa_s != 0.0 || m.kappa_alpha != 0.0);
         let bending_on = on[1] && m.kappa_b != 0.0;
-        if let (Some(f), true) = (f.as_deref_mut(), bending_on) {
+        let (strain, bending, penalties) = if let (Some(f), true) = (f.as_deref_mut(), bending_on) {
             // Bending (the costliest term) into its own buffer, side by side with the strain
             // and penalty terms, then added: the same sums in the same order whatever the
             // number of threads.
@@ -520,24 +520,27 @@ impl Membrane {
                 }
             }
             ws.bend = bend;
-            e.strain = strain;
-            e.bending = bending;
-            let (ev, ea, el, area, vol) = penalties;
-            e.volume = ev;
-            e.area = ea;
-            e.area_local = el;
-            e.mesh_area = area;
-            e.mesh_volume = vol;
-            e.total = e.strain + e.bending + e.volume + e.area + e.area_local;
-            return e;
-        }
-        if strain_on {
-            e.strain = self.strain_term(x, f.as_deref_mut());
-        }
-        if bending_on {
-            e.bending = self.bending_term(x, f.as_deref_mut(), ws);
-        }
-        let (ev, ea, el, area, vol) = self.penalty_terms(x, f, [on[2], on[3], on[4]]);
+            (strain, bending, penalties)
+        } else {
+            let strain = if strain_on {
+                self.strain_term(x, f.as_deref_mut())
+            } else {
+                0.0
+            };
+            let bending = if bending_on {
+                self.bending_term(x, f.as_deref_mut(), ws)
+            } else {
+                0.0
+            };
+            (
+                strain,
+                bending,
+                self.penalty_terms(x, f, [on[2], on[3], on[4]]),
+            )
+        };
+        let (ev, ea, el, area, vol) = penalties;
+        e.strain = strain;
+        e.bending = bending;
         e.volume = ev;
         e.area = ea;
         e.area_local = el;

@@ -225,8 +225,8 @@ const LANES: usize = 8;
 
 /// `[rho, jx, jy, jz]` of `n <= LANES` consecutive cells whose population `i` sits at
 /// `f[starts[i] + k .. + n]`: per cell the sums of `Lattice::moments`, in its order (so the same
-/// values), with the cells side by side in vector registers. Compiled for the widest
-/// instruction set present (the choice is made once).
+/// values), with the cells side by side in vector registers. Compiled for the instruction set
+/// the lattice kernels use.
 #[inline]
 fn moments<T: Real>(f: &[T], starts: &[usize; Q], k: usize, n: usize) -> [[f64; LANES]; 4] {
     #[inline(always)]
@@ -275,21 +275,12 @@ fn moments<T: Real>(f: &[T], starts: &[usize; Q], k: usize, n: usize) -> [[f64; 
         ) -> [[f64; LANES]; 4] {
             body(f, starts, k, n)
         }
-        static LEVEL: std::sync::OnceLock<u8> = std::sync::OnceLock::new();
-        let level = *LEVEL.get_or_init(|| {
-            if std::is_x86_feature_detected!("avx512f") {
-                2
-            } else if std::is_x86_feature_detected!("avx2") {
-                1
-            } else {
-                0
-            }
-        });
+        // The lattice kernels' choice of instruction set.
         // SAFETY: the instruction set was detected at run time.
-        match level {
-            2 => unsafe { wide(f, starts, k, n) },
-            1 => unsafe { mid(f, starts, k, n) },
-            _ => body(f, starts, k, n),
+        match squeeze_lattice::isa() {
+            squeeze_lattice::Isa::Avx512 => unsafe { wide(f, starts, k, n) },
+            squeeze_lattice::Isa::Avx2 => unsafe { mid(f, starts, k, n) },
+            squeeze_lattice::Isa::Generic => body(f, starts, k, n),
         }
     }
     #[cfg(not(target_arch = "x86_64"))]

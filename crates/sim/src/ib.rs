@@ -257,24 +257,22 @@ fn moments<T: Real>(f: &[T], starts: &[usize; Q], k: usize, n: usize) -> [[f64; 
     }
     #[cfg(target_arch = "x86_64")]
     {
-        #[target_feature(enable = "avx512f")]
-        unsafe fn wide<T: Real>(
-            f: &[T],
-            starts: &[usize; Q],
-            k: usize,
-            n: usize,
-        ) -> [[f64; LANES]; 4] {
-            body(f, starts, k, n)
+        // `body` compiled once per instruction set.
+        macro_rules! compiled_for {
+            ($name:ident, $features:literal) => {
+                #[target_feature(enable = $features)]
+                unsafe fn $name<T: Real>(
+                    f: &[T],
+                    starts: &[usize; Q],
+                    k: usize,
+                    n: usize,
+                ) -> [[f64; LANES]; 4] {
+                    body(f, starts, k, n)
+                }
+            };
         }
-        #[target_feature(enable = "avx2")]
-        unsafe fn mid<T: Real>(
-            f: &[T],
-            starts: &[usize; Q],
-            k: usize,
-            n: usize,
-        ) -> [[f64; LANES]; 4] {
-            body(f, starts, k, n)
-        }
+        compiled_for!(wide, "avx512f");
+        compiled_for!(mid, "avx2");
         // The lattice kernels' choice of instruction set.
         // SAFETY: the instruction set was detected at run time.
         match squeeze_lattice::isa() {

@@ -949,7 +949,15 @@ impl<T: Real> Sweep<'_, T> {
             for (i, w) in wrap_in.iter_mut().enumerate() {
                 let cx = C[opposite(i)][0];
                 if wrap_lo && cx < 0 {
-                    *w = unsafe { *src[i].wrapping_add(x).wrapping_offset(nx) };
+                    let far = src[i].wrapping_add(x).wrapping_offset(nx);
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: a prefetch never faults.
+                    unsafe {
+                        std::arch::x86_64::_mm_prefetch::<{ HINT }>(
+                            far.wrapping_offset(WRAP_AHEAD * nx) as *const i8,
+                        )
+                    };
+                    *w = unsafe { *far };
                 }
                 if wrap_hi && cx > 0 {
                     *w = unsafe { *src[i].wrapping_add(end - 1).wrapping_offset(-nx) };
@@ -1029,9 +1037,97 @@ impl<T: Real> Sweep<'_, T> {
     /// A register of `n` nodes from x whose first lane sits at x = 0 (`lo`) and/or whose last
     /// lane sits at x = nx - 1 (`hi`), on an odd (or pull) step: the links that cross the
     /// periodic x boundary are read from (and, on odd steps, written to) the other end of the
-    /// row, one lane each, and masked out of the plain vector access.
+    /// row, one lane each.
+    ///
+    /// A whole register (`n == LANES`, one end only) is loaded in full and the crossing lanes
+    /// replaced from `wrap_in`. The full load also reads the slot next to the row (x = -1 or
+    /// x = nx in memory, the neighbouring row's), whose value is discarded: inside the
+    /// allocation (the arrays have padding on both sides), and a discarded lane, so another
+    /// thread writing that slot cannot change the result. Masked loads there, masked stores
+    /// for the crossing lanes and a missing look-ahead made these two registers cost about
+    /// five ordinary ones; the stores stay masked (that neighbouring slot is not ours to write)
+    /// and the crossing lanes go to the other end as scalar stores.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     unsafe fn block_wrap<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
+        &self,
+        src: &[*mut T; Q],
+        dst: &[*mut T; Q],
+        wrap_in: &[T; Q],
+        force: *const T,
+        x: usize,
+        n: usize,
+        k: &Consts<S>,
+        lo: bool,
+        hi: bool,
+    ) {
+        if n == S::LANES && lo != hi {
+            self.wrap_whole::<S, P, FIELD>(src, dst, wrap_in, force, x, k, lo);
+        } else {
+            self.wrap_partial::<S, P, FIELD>(src, dst, wrap_in, force, x, n, k, lo, hi);
+        }
+    }
+
+    /// `block_wrap` for a whole register at one end of the row (`lo`: x = 0; else x = nx - 1).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn wrap_whole<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
+        &self,
+        src: &[*mut T; Q],
+        dst: &[*mut T; Q],
+        wrap_in: &[T; Q],
+        force: *const T,
+        x: usize,
+        k: &Consts<S>,
+        lo: bool,
+    ) {
+        let len = self.len;
+        let nx = self.nx as isize;
+        let last = S::LANES - 1;
+        // Whether the link with x-component cx crosses the boundary at this end.
+        let crosses = |cx: i32| if lo { cx < 0 } else { cx > 0 };
+        let lane = if lo { 0 } else { last };
+        let zero = S::splat(T::default());
+        let mut v = [zero; Q];
+        for (i, vi) in v.iter_mut().enumerate() {
+            let p = src[i].wrapping_add(x);
+            #[cfg(target_arch = "x86_64")]
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                p.wrapping_add(PF * S::LANES) as *const i8,
+            );
+            // Incoming i comes from x - c_i = x + c_o.
+            *vi = S::load(p);
+            if crosses(C[opposite(i)][0]) {
+                *vi = vi.insert(lane, wrap_in[i]);
+            }
+        }
+        let mut extra = [zero; 3];
+        if FIELD {
+            for (a, e) in extra.iter_mut().enumerate() {
+                *e = S::load(force.wrapping_add(a * len + x));
+            }
+        }
+        collide::<S, FIELD>(&mut v, &extra, k);
+        let all = crate::simd::lanes_mask(S::LANES);
+        for (i, vi) in v.iter().enumerate() {
+            let p = dst[i].wrapping_add(x);
+            if P == ODD && crosses(C[i][0]) {
+                vi.store_masked(p, all & !(1 << lane));
+                if lo {
+                    *p.wrapping_offset(nx) = vi.lane(0);
+                } else {
+                    *p.wrapping_offset(last as isize - nx) = vi.lane(last);
+                }
+            } else {
+                vi.store(p);
+            }
+        }
+    }
+
+    /// `block_wrap` for a partial register, or one that holds both ends of the row.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn wrap_partial<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
         &self,
         src: &[*mut T; Q],
         dst: &[*mut T; Q],
@@ -1088,11 +1184,11 @@ impl<T: Real> Sweep<'_, T> {
                 let (l, h, m) = masks(C[i][0]);
                 vi.store_masked(p, m);
                 if l {
-                    vi.store_masked(p.wrapping_offset(nx), 1);
+                    *p.wrapping_offset(nx) = vi.lane(0);
                 }
                 if h {
                     // Lane n - 1 to p + n - 1 - nx.
-                    vi.store_masked(p.wrapping_offset(-nx), 1 << (n - 1));
+                    *p.wrapping_offset(n as isize - 1 - nx) = vi.lane(n - 1);
                 }
             } else {
                 vi.store_partial(p, n);
@@ -1155,6 +1251,8 @@ impl<T: Real> Sweep<'_, T> {
 /// 0 -> 162-166 MLUPS, 2 -> 153-180, 3 -> 194-196, 4 -> 198-209, 5 -> 203-205, 6 -> 187-196,
 /// 8 -> 171-172; f32 gains 5-10 %).
 const PF: usize = 4;
+const WRAP_AHEAD: isize = 2;
+const HINT: i32 = std::arch::x86_64::_MM_HINT_ET0;
 #[inline(always)]
 unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
     src: &[*mut S::Scalar; Q],
@@ -1233,13 +1331,17 @@ pub struct AlignedVec<T> {
 
 impl<T: Real> AlignedVec<T> {
     fn zeroed(len: usize) -> Self {
-        let pad = 128 / std::mem::size_of::<T>();
+        // 128 bytes for the alignment and a 64-byte margin on each side: the kernel's whole
+        // row-end registers read one value past a row (and discard it), which for the first and
+        // last rows lies just outside the arrays.
+        let size = std::mem::size_of::<T>();
+        let pad = 256 / size;
         // Zeroed allocation: large buffers come straight from mmap, untouched, so the advice
         // below takes effect before the first write.
         let buf = vec![T::default(); len + pad];
         let addr = buf.as_ptr() as usize;
-        advise_huge_pages(addr, (len + pad) * std::mem::size_of::<T>());
-        let start = (addr.next_multiple_of(128) - addr) / std::mem::size_of::<T>();
+        advise_huge_pages(addr, (len + pad) * size);
+        let start = ((addr + 64).next_multiple_of(128) - addr) / size;
         AlignedVec { buf, start, len }
     }
 }

@@ -51,6 +51,17 @@ pub trait Simd: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     }
     /// `self` with lane `lane` replaced by `v`.
     fn insert(self, lane: usize, v: Self::Scalar) -> Self;
+    /// Lane `i` (< `LANES`) as a scalar.
+    #[inline(always)]
+    fn lane(self, i: usize) -> Self::Scalar
+    where
+        Self: Sized,
+    {
+        debug_assert!(i < Self::LANES);
+        // SAFETY: every implementor is `LANES` scalars laid out contiguously (a plain scalar,
+        // or an x86 vector register type), so lane i lies inside `self`.
+        unsafe { std::ptr::read((&self as *const Self as *const Self::Scalar).add(i)) }
+    }
     fn splat(v: Self::Scalar) -> Self;
     fn div(self, o: Self) -> Self;
     /// self * b + c (fused where the instruction set has it).

@@ -1039,14 +1039,12 @@ impl<T: Real> Sweep<'_, T> {
     /// periodic x boundary are read from (and, on odd steps, written to) the other end of the
     /// row, one lane each.
     ///
-    /// A whole register (`n == LANES`, one end only) is loaded in full and the crossing lanes
-    /// replaced from `wrap_in`. The full load also reads the slot next to the row (x = -1 or
-    /// x = nx in memory, the neighbouring row's), whose value is discarded: inside the
-    /// allocation (the arrays have padding on both sides), and a discarded lane, so another
-    /// thread writing that slot cannot change the result. Masked loads there, masked stores
-    /// for the crossing lanes and a missing look-ahead made these two registers cost about
-    /// five ordinary ones; the stores stay masked (that neighbouring slot is not ours to write)
-    /// and the crossing lanes go to the other end as scalar stores.
+    /// A whole register (`n == LANES`, one end only) takes `wrap_whole`: the plain access for
+    /// every direction that does not cross, the crossing lane masked out of the others (the slot
+    /// next to the row belongs to another row, possibly another thread's) and taken from, or
+    /// stored as a scalar to, the other end of the row, with the same look-ahead prefetch as an
+    /// ordinary register. These two registers used to cost about five ordinary ones (masked
+    /// access in every direction, single-lane masked stores at the far end, no look-ahead).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     unsafe fn block_wrap<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
@@ -1087,6 +1085,7 @@ impl<T: Real> Sweep<'_, T> {
         // Whether the link with x-component cx crosses the boundary at this end.
         let crosses = |cx: i32| if lo { cx < 0 } else { cx > 0 };
         let lane = if lo { 0 } else { last };
+        let all = crate::simd::lanes_mask(S::LANES);
         let zero = S::splat(T::default());
         let mut v = [zero; Q];
         for (i, vi) in v.iter_mut().enumerate() {
@@ -1096,10 +1095,11 @@ impl<T: Real> Sweep<'_, T> {
                 p.wrapping_add(PF * S::LANES) as *const i8,
             );
             // Incoming i comes from x - c_i = x + c_o.
-            *vi = S::load(p);
-            if crosses(C[opposite(i)][0]) {
-                *vi = vi.insert(lane, wrap_in[i]);
-            }
+            *vi = if crosses(C[opposite(i)][0]) {
+                S::load_masked(p, all & !(1 << lane)).insert(lane, wrap_in[i])
+            } else {
+                S::load(p)
+            };
         }
         let mut extra = [zero; 3];
         if FIELD {
@@ -1108,7 +1108,6 @@ impl<T: Real> Sweep<'_, T> {
             }
         }
         collide::<S, FIELD>(&mut v, &extra, k);
-        let all = crate::simd::lanes_mask(S::LANES);
         for (i, vi) in v.iter().enumerate() {
             let p = dst[i].wrapping_add(x);
             if P == ODD && crosses(C[i][0]) {
@@ -1331,17 +1330,13 @@ pub struct AlignedVec<T> {
 
 impl<T: Real> AlignedVec<T> {
     fn zeroed(len: usize) -> Self {
-        // 128 bytes for the alignment and a 64-byte margin on each side: the kernel's whole
-        // row-end registers read one value past a row (and discard it), which for the first and
-        // last rows lies just outside the arrays.
-        let size = std::mem::size_of::<T>();
-        let pad = 256 / size;
+        let pad = 128 / std::mem::size_of::<T>();
         // Zeroed allocation: large buffers come straight from mmap, untouched, so the advice
         // below takes effect before the first write.
         let buf = vec![T::default(); len + pad];
         let addr = buf.as_ptr() as usize;
-        advise_huge_pages(addr, (len + pad) * size);
-        let start = ((addr + 64).next_multiple_of(128) - addr) / size;
+        advise_huge_pages(addr, (len + pad) * std::mem::size_of::<T>());
+        let start = (addr.next_multiple_of(128) - addr) / std::mem::size_of::<T>();
         AlignedVec { buf, start, len }
     }
 }

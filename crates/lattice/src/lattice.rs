@@ -1037,96 +1037,16 @@ impl<T: Real> Sweep<'_, T> {
     /// A register of `n` nodes from x whose first lane sits at x = 0 (`lo`) and/or whose last
     /// lane sits at x = nx - 1 (`hi`), on an odd (or pull) step: the links that cross the
     /// periodic x boundary are read from (and, on odd steps, written to) the other end of the
-    /// row, one lane each.
+    /// row, one lane each, and masked out of the plain vector access.
     ///
-    /// A whole register (`n == LANES`, one end only) takes `wrap_whole`: the plain access for
-    /// every direction that does not cross, the crossing lane masked out of the others (the slot
-    /// next to the row belongs to another row, possibly another thread's) and taken from, or
-    /// stored as a scalar to, the other end of the row, with the same look-ahead prefetch as an
-    /// ordinary register. These two registers used to cost about five ordinary ones (masked
-    /// access in every direction, single-lane masked stores at the far end, no look-ahead).
+    /// With the same look-ahead prefetch as an ordinary register and the crossing lanes stored
+    /// to the other end as scalar stores (they were single-lane masked stores), these two
+    /// registers no longer cost about five ordinary ones: odd steps f32 322-331 -> 365-418
+    /// MLUPS, f64 182 -> 202 (periodic 208 x 52 x 52). Plain (unmasked) access for the
+    /// directions that do not cross was measured equal in one process, so the masks stay.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     unsafe fn block_wrap<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
-        &self,
-        src: &[*mut T; Q],
-        dst: &[*mut T; Q],
-        wrap_in: &[T; Q],
-        force: *const T,
-        x: usize,
-        n: usize,
-        k: &Consts<S>,
-        lo: bool,
-        hi: bool,
-    ) {
-        if n == S::LANES && lo != hi {
-            self.wrap_whole::<S, P, FIELD>(src, dst, wrap_in, force, x, k, lo);
-        } else {
-            self.wrap_partial::<S, P, FIELD>(src, dst, wrap_in, force, x, n, k, lo, hi);
-        }
-    }
-
-    /// `block_wrap` for a whole register at one end of the row (`lo`: x = 0; else x = nx - 1).
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn wrap_whole<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
-        &self,
-        src: &[*mut T; Q],
-        dst: &[*mut T; Q],
-        wrap_in: &[T; Q],
-        force: *const T,
-        x: usize,
-        k: &Consts<S>,
-        lo: bool,
-    ) {
-        let len = self.len;
-        let nx = self.nx as isize;
-        let last = S::LANES - 1;
-        // Whether the link with x-component cx crosses the boundary at this end.
-        let crosses = |cx: i32| if lo { cx < 0 } else { cx > 0 };
-        let lane = if lo { 0 } else { last };
-        let all = crate::simd::lanes_mask(S::LANES);
-        let zero = S::splat(T::default());
-        let mut v = [zero; Q];
-        for (i, vi) in v.iter_mut().enumerate() {
-            let p = src[i].wrapping_add(x);
-            #[cfg(target_arch = "x86_64")]
-            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                p.wrapping_add(PF * S::LANES) as *const i8,
-            );
-            // Incoming i comes from x - c_i = x + c_o.
-            *vi = if crosses(C[opposite(i)][0]) {
-                S::load_masked(p, all & !(1 << lane)).insert(lane, wrap_in[i])
-            } else {
-                S::load(p)
-            };
-        }
-        let mut extra = [zero; 3];
-        if FIELD {
-            for (a, e) in extra.iter_mut().enumerate() {
-                *e = S::load(force.wrapping_add(a * len + x));
-            }
-        }
-        collide::<S, FIELD>(&mut v, &extra, k);
-        for (i, vi) in v.iter().enumerate() {
-            let p = dst[i].wrapping_add(x);
-            if P == ODD && crosses(C[i][0]) {
-                vi.store_masked(p, all & !(1 << lane));
-                if lo {
-                    *p.wrapping_offset(nx) = vi.lane(0);
-                } else {
-                    *p.wrapping_offset(last as isize - nx) = vi.lane(last);
-                }
-            } else {
-                vi.store(p);
-            }
-        }
-    }
-
-    /// `block_wrap` for a partial register, or one that holds both ends of the row.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn wrap_partial<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
         &self,
         src: &[*mut T; Q],
         dst: &[*mut T; Q],
@@ -1161,6 +1081,10 @@ impl<T: Real> Sweep<'_, T> {
             // Incoming i comes from x - c_i = x + c_o.
             let (l, h, m) = masks(C[opposite(i)][0]);
             let p = src[i].wrapping_add(x);
+            #[cfg(target_arch = "x86_64")]
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                p.wrapping_add(PF * S::LANES) as *const i8,
+            );
             let mut r = S::load_masked(p, m);
             if l {
                 r = r.insert(0, wrap_in[i]);
@@ -1250,7 +1174,12 @@ impl<T: Real> Sweep<'_, T> {
 /// 0 -> 162-166 MLUPS, 2 -> 153-180, 3 -> 194-196, 4 -> 198-209, 5 -> 203-205, 6 -> 187-196,
 /// 8 -> 171-172; f32 gains 5-10 %).
 const PF: usize = 4;
+/// How many rows ahead the far end of a periodic row (where the row-end registers read and
+/// write the crossing lanes) is prefetched, for writing: odd steps 3-6 % faster than without,
+/// measured in one process; 2 and 5 rows, or a prefetch into L2, the same.
+#[cfg(target_arch = "x86_64")]
 const WRAP_AHEAD: isize = 2;
+#[cfg(target_arch = "x86_64")]
 const HINT: i32 = std::arch::x86_64::_MM_HINT_ET0;
 #[inline(always)]
 unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(

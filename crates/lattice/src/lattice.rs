@@ -1045,7 +1045,6 @@ impl<T: Real> Sweep<'_, T> {
     /// MLUPS, f64 182 -> 202 (periodic 208 x 52 x 52). Plain (unmasked) access for the
     /// directions that do not cross was measured equal in one process, so the masks stay.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     unsafe fn block_wrap<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
         &self,
         src: &[*mut T; Q],

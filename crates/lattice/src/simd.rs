@@ -52,16 +52,7 @@ pub trait Simd: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     /// `self` with lane `lane` replaced by `v`.
     fn insert(self, lane: usize, v: Self::Scalar) -> Self;
     /// Lane `i` (< `LANES`) as a scalar.
-    #[inline(always)]
-    fn lane(self, i: usize) -> Self::Scalar
-    where
-        Self: Sized,
-    {
-        debug_assert!(i < Self::LANES);
-        // SAFETY: every implementor is `LANES` scalars laid out contiguously (a plain scalar,
-        // or an x86 vector register type), so lane i lies inside `self`.
-        unsafe { std::ptr::read((&self as *const Self as *const Self::Scalar).add(i)) }
-    }
+    fn lane(self, i: usize) -> Self::Scalar;
     fn splat(v: Self::Scalar) -> Self;
     fn div(self, o: Self) -> Self;
     /// self * b + c (fused where the instruction set has it).
@@ -106,6 +97,10 @@ macro_rules! scalar_simd {
             #[inline(always)]
             fn insert(self, _lane: usize, v: $t) -> Self {
                 v
+            }
+            #[inline(always)]
+            fn lane(self, _i: usize) -> $t {
+                self
             }
             #[inline(always)]
             fn splat(v: $t) -> Self {
@@ -255,6 +250,13 @@ mod x86 {
                 #[inline(always)]
                 fn insert(self, lane: usize, v: $t) -> Self {
                     unsafe { $name($insert(self.0, lane, v)) }
+                }
+                #[inline(always)]
+                fn lane(self, i: usize) -> $t {
+                    let mut all = [0.0; $lanes];
+                    // SAFETY: `all` holds exactly one register's lanes.
+                    unsafe { $store(all.as_mut_ptr(), self.0) };
+                    all[i]
                 }
                 #[inline(always)]
                 fn splat(v: $t) -> Self {

@@ -133,9 +133,14 @@ impl<S: Simd> Consts<S> {
 
 /// Collides one register of nodes in place: `f[i]` holds the incoming deviations f_i - w_i and
 /// receives f_i* - w_i. `extra` is the per-node force density on top of the body force, when a
-/// force field is in use (`FIELD`).
+/// force field is in use (`FIELD`). Returns the velocity u = (sum f c + F/2)/rho the collision
+/// used (callers that do not store it pay nothing: the function is inlined).
 #[inline(always)]
-pub fn collide<S: Simd, const FIELD: bool>(f: &mut [S; Q], extra: &[S; 3], k: &Consts<S>) {
+pub fn collide<S: Simd, const FIELD: bool>(
+    f: &mut [S; Q],
+    extra: &[S; 3],
+    k: &Consts<S>,
+) -> [S; 3] {
     let mut drho = f[0];
     for fi in f.iter().skip(1) {
         drho = drho + *fi;
@@ -205,6 +210,7 @@ pub fn collide<S: Simd, const FIELD: bool>(f: &mut [S; Q], extra: &[S; 3], k: &C
     pair!(7, g2, 2, ux - uz, fx - fz);
     pair!(8, g2, 2, uy + uz, fy + fz);
     pair!(9, g2, 2, uy - uz, fy - fz);
+    u
 }
 
 #[cfg(test)]
@@ -266,16 +272,23 @@ mod tests {
             let extra = [1e-4 * rnd(), 1e-4 * rnd(), 1e-4 * rnd()];
             let (omp, omm) = (1.0 / (0.8 + rnd().abs()), 1.0 / (0.6 + rnd().abs()));
             let p = Params::<f64>::new(omp, omm, body);
-            let expect = reference(
-                &f,
-                [body[0] + extra[0], body[1] + extra[1], body[2] + extra[2]],
-                omp,
-                omm,
-            );
+            let total = [body[0] + extra[0], body[1] + extra[1], body[2] + extra[2]];
+            let expect = reference(&f, total, omp, omm);
             let mut dev: [f64; Q] = std::array::from_fn(|i| f[i] - W[i]);
-            collide::<f64, true>(&mut dev, &extra, &Consts::new(&p));
+            let u = collide::<f64, true>(&mut dev, &extra, &Consts::new(&p));
             for i in 0..Q {
                 assert!((dev[i] + W[i] - expect[i]).abs() < 1e-15, "direction {i}");
+            }
+            // The velocity it used: Guo's, with the half-force correction.
+            let rho: f64 = f.iter().sum();
+            for a in 0..3 {
+                let j: f64 = (0..Q).map(|i| f[i] * C[i][a] as f64).sum();
+                let exact = (j + 0.5 * total[a]) / rho;
+                assert!(
+                    (u[a] - exact).abs() < 1e-15,
+                    "velocity {a}: {} vs {exact}",
+                    u[a]
+                );
             }
             // Without the field, the body force alone.
             let expect = reference(&f, body, omp, omm);

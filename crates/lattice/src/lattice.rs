@@ -141,6 +141,9 @@ pub struct Lattice<T: Real> {
     solid: Vec<bool>,
     /// Per-node force density, SoA (x block, y block, z block, `stride` apart); empty until enabled.
     force: AlignedVec<T>,
+    /// The velocity each forced node's last collision used, SoA like `force` (allocated with it):
+    /// written by the forced path only, so valid inside the last step's forced spans.
+    vel: AlignedVec<T>,
     /// Rows (j + ny k) whose force field may be nonzero.
     forced: Vec<ForcedSpan>,
     params: Params<T>,
@@ -172,6 +175,7 @@ struct Ptrs<T> {
     f: *mut T,
     g: *mut T,
     force: *const T,
+    vel: *mut T,
 }
 unsafe impl<T> Send for Ptrs<T> {}
 unsafe impl<T> Sync for Ptrs<T> {}
@@ -337,6 +341,7 @@ impl<T: Real> Lattice<T> {
             }),
             solid,
             force: AlignedVec::zeroed(0),
+            vel: AlignedVec::zeroed(0),
             forced: Vec::new(),
             params: Params::new(1.0, 1.0, [0.0; 3]),
             tau,
@@ -441,6 +446,7 @@ impl<T: Real> Lattice<T> {
     pub fn enable_force_field(&mut self) {
         if self.force.is_empty() {
             self.force = AlignedVec::zeroed(3 * self.stride);
+            self.vel = AlignedVec::zeroed(3 * self.stride);
             self.forced = vec![ForcedSpan::NONE; self.geom.ny * self.geom.nz];
         }
     }
@@ -609,6 +615,7 @@ impl<T: Real> Lattice<T> {
             f: self.f.as_mut_ptr(),
             g: self.g.as_mut_ptr(),
             force: self.force.as_ptr(),
+            vel: self.vel.as_mut_ptr(),
         };
         let field = !self.force.is_empty();
         let ctx = Sweep {
@@ -674,6 +681,15 @@ impl<T: Real> Lattice<T> {
     pub fn force_field_rows_mut(&mut self) -> (&mut [T], &mut [ForcedSpan]) {
         self.enable_force_field();
         (&mut self.force, &mut self.forced)
+    }
+    /// The velocity u = (sum f c + F/2)/rho that the last step's collision used at each node of
+    /// that step's forced spans (Guo's velocity at the time before the step, with the
+    /// half-force correction of the field), SoA with `stride()` between components, node
+    /// `x + nx (j + ny k)`; empty until the force field is enabled. Outside the forced spans the
+    /// values are stale. Costs three stores per forced register, where reading the velocity back
+    /// from the populations after the step costs nineteen scattered loads per node.
+    pub fn step_velocity(&self) -> &[T] {
+        &self.vel
     }
     /// Distance between consecutive direction (or force component) arrays in the storage.
     pub fn stride(&self) -> usize {
@@ -907,6 +923,7 @@ impl<T: Real> Sweep<'_, T> {
             _ => at(g, i, 0),
         });
         let force = self.ptrs.force.wrapping_add(base);
+        let vel = self.ptrs.vel.wrapping_add(base);
         // Whether the register of `n` nodes from x overlaps the forced span.
         let forced = |x: usize, n: usize| FIELD && x + n > span.lo as usize && x < span.hi as usize;
         // The span's force lines, asked for before the sweep reaches them (a few registers of a
@@ -969,10 +986,12 @@ impl<T: Real> Sweep<'_, T> {
             let hi = wrap_hi && x + n == end;
             unsafe {
                 if forced(x, n) {
-                    self.block_wrap::<S, P, true>(&src, &dst, &wrap_in, force, x, n, wide, true, hi)
+                    self.block_wrap::<S, P, true>(
+                        &src, &dst, &wrap_in, force, vel, x, n, wide, true, hi,
+                    )
                 } else {
                     self.block_wrap::<S, P, false>(
-                        &src, &dst, &wrap_in, force, x, n, wide, true, hi,
+                        &src, &dst, &wrap_in, force, vel, x, n, wide, true, hi,
                     )
                 }
             };
@@ -991,9 +1010,9 @@ impl<T: Real> Sweep<'_, T> {
         if head > 0 {
             unsafe {
                 if forced(x, head) {
-                    block::<S, true, true>(&src, &dst, force, len, x, head, wide)
+                    block::<S, true, true>(&src, &dst, force, vel, len, x, head, wide)
                 } else {
-                    block::<S, false, true>(&src, &dst, force, len, x, head, wide)
+                    block::<S, false, true>(&src, &dst, force, vel, len, x, head, wide)
                 }
             };
             x += head;
@@ -1001,9 +1020,9 @@ impl<T: Real> Sweep<'_, T> {
         while x + S::LANES <= stop {
             unsafe {
                 if forced(x, S::LANES) {
-                    block::<S, true, false>(&src, &dst, force, len, x, S::LANES, wide)
+                    block::<S, true, false>(&src, &dst, force, vel, len, x, S::LANES, wide)
                 } else {
-                    block::<S, false, false>(&src, &dst, force, len, x, S::LANES, wide)
+                    block::<S, false, false>(&src, &dst, force, vel, len, x, S::LANES, wide)
                 }
             };
             x += S::LANES;
@@ -1011,9 +1030,9 @@ impl<T: Real> Sweep<'_, T> {
         if x < stop {
             unsafe {
                 if forced(x, stop - x) {
-                    block::<S, true, true>(&src, &dst, force, len, x, stop - x, wide)
+                    block::<S, true, true>(&src, &dst, force, vel, len, x, stop - x, wide)
                 } else {
-                    block::<S, false, true>(&src, &dst, force, len, x, stop - x, wide)
+                    block::<S, false, true>(&src, &dst, force, vel, len, x, stop - x, wide)
                 }
             };
             x = stop;
@@ -1023,11 +1042,11 @@ impl<T: Real> Sweep<'_, T> {
             unsafe {
                 if forced(x, n) {
                     self.block_wrap::<S, P, true>(
-                        &src, &dst, &wrap_in, force, x, n, wide, false, true,
+                        &src, &dst, &wrap_in, force, vel, x, n, wide, false, true,
                     )
                 } else {
                     self.block_wrap::<S, P, false>(
-                        &src, &dst, &wrap_in, force, x, n, wide, false, true,
+                        &src, &dst, &wrap_in, force, vel, x, n, wide, false, true,
                     )
                 }
             };
@@ -1051,6 +1070,7 @@ impl<T: Real> Sweep<'_, T> {
         dst: &[*mut T; Q],
         wrap_in: &[T; Q],
         force: *const T,
+        vel: *mut T,
         x: usize,
         n: usize,
         k: &Consts<S>,
@@ -1099,7 +1119,12 @@ impl<T: Real> Sweep<'_, T> {
                 *e = S::load_partial(force.wrapping_add(a * len + x), n);
             }
         }
-        collide::<S, FIELD>(&mut v, &extra, k);
+        let u = collide::<S, FIELD>(&mut v, &extra, k);
+        if FIELD {
+            for (a, ua) in u.iter().enumerate() {
+                ua.store_partial(vel.wrapping_add(a * len + x), n);
+            }
+        }
         for (i, vi) in v.iter().enumerate() {
             let p = dst[i].wrapping_add(x);
             if P == ODD {
@@ -1145,7 +1170,10 @@ impl<T: Real> Sweep<'_, T> {
             for (a, x) in extra.iter_mut().enumerate() {
                 *x = *self.ptrs.force.add(a * len + node);
             }
-            collide::<T, true>(&mut v, &extra, k);
+            let u = collide::<T, true>(&mut v, &extra, k);
+            for (a, ua) in u.iter().enumerate() {
+                *self.ptrs.vel.add(a * len + node) = *ua;
+            }
         } else {
             collide::<T, false>(&mut v, &extra, k);
         }
@@ -1185,6 +1213,7 @@ unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
     src: &[*mut S::Scalar; Q],
     dst: &[*mut S::Scalar; Q],
     force: *const S::Scalar,
+    vel: *mut S::Scalar,
     len: usize,
     x: usize,
     n: usize,
@@ -1215,7 +1244,18 @@ unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
             };
         }
     }
-    collide::<S, FIELD>(&mut v, &extra, k);
+    let u = collide::<S, FIELD>(&mut v, &extra, k);
+    if FIELD {
+        // The velocity the collision used, for the immersed boundary (forced registers only).
+        for (a, ua) in u.iter().enumerate() {
+            let p = vel.wrapping_add(a * len + x);
+            if PARTIAL {
+                ua.store_partial(p, n);
+            } else {
+                ua.store(p);
+            }
+        }
+    }
     for (i, vi) in v.iter().enumerate() {
         if PARTIAL {
             vi.store_partial(dst[i].wrapping_add(x), n);

@@ -423,24 +423,35 @@ fn x_wrap_matches_z_wrap() {
     }
 }
 
+/// The 61 x 16 x 16 constriction of the forced-path tests (neck radius 3.5, length 14).
+fn forced_test_lattice<T: Real>(pattern: Pattern) -> Lattice<T> {
+    let mut cfg = GeometryConfig::constriction(61, 16, 16, 3.5, 14);
+    cfg.neck = NeckKind::Finite;
+    let geom = cfg.resolve().unwrap();
+    Lattice::<T>::new(&geom, 0.8, TRT, [2e-5, 0.0, 0.0], pattern)
+}
+
+/// Deterministic force components in (-5e-4, 5e-4).
+fn force_source(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1e-3
+    }
+}
+
 /// The kernel takes its forced path only over the registers that overlap a row's forced span.
 /// Forces on short x-ranges (mid-row, at both row ends across the wrap, and next to the neck
 /// walls) must give exactly what the same field gives when every row is forced whole.
 #[test]
 fn forced_spans_match_whole_rows() {
     fn go<T: Real>(pattern: Pattern) {
-        let mut cfg = GeometryConfig::constriction(61, 16, 16, 3.5, 14);
-        cfg.neck = NeckKind::Finite;
-        let geom = cfg.resolve().unwrap();
-        let make = || Lattice::<T>::new(&geom, 0.8, TRT, [2e-5, 0.0, 0.0], pattern);
-        let (mut spans, mut whole) = (make(), make());
-        let mut seed = 7u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1e-3
-        };
+        let (mut spans, mut whole) = (
+            forced_test_lattice::<T>(pattern),
+            forced_test_lattice::<T>(pattern),
+        );
+        let mut rnd = force_source(7);
         // Mid-row, at the start (its links cross the wrap), at the end, one node, and one row
         // with forces at both ends (its span is the whole row).
         let rows = [
@@ -474,5 +485,59 @@ fn forced_spans_match_whole_rows() {
     for pattern in [Pattern::Aa, Pattern::Ab] {
         go::<f64>(pattern);
         go::<f32>(pattern);
+    }
+}
+
+/// The forced path stores the velocity its collision used: at every node of a forced span, after
+/// a step, `step_velocity` equals `moments` taken just before the step (Guo's velocity with the
+/// half-force correction), in both AA phases and A-B, in f64 and f32, at the periodic x wrap and
+/// next to the neck walls (the scalar edge-node path).
+#[test]
+fn step_velocity_is_the_collision_velocity() {
+    fn go<T: Real>(pattern: Pattern, tol: f64) {
+        let mut lat = forced_test_lattice::<T>(pattern);
+        lat.run(30);
+        let mut rnd = force_source(3);
+        // Mid-row, across the x wrap, along the neck wall and at the duct wall.
+        let rows = [
+            ((8, 8), 17..30),
+            ((7, 9), 0..3),
+            ((9, 7), 58..61),
+            ((4, 8), 15..35),
+            ((0, 8), 0..8),
+        ];
+        let mut edge = 0;
+        for step in 0..4 {
+            lat.clear_force_field();
+            let mut nodes = Vec::new();
+            for ((y, z), xs) in rows.clone() {
+                for x in xs {
+                    let node = lat.index(x, y, z);
+                    if !lat.is_solid(node) {
+                        lat.add_force(node, [rnd(), rnd(), rnd()]);
+                        nodes.push(node);
+                        edge += usize::from(!lat.inner_mask()[node]);
+                    }
+                }
+            }
+            let before: Vec<[f64; 3]> = nodes.iter().map(|&n| lat.velocity(n)).collect();
+            lat.step();
+            let (u, s) = (lat.step_velocity(), lat.stride());
+            for (&n, b) in nodes.iter().zip(&before) {
+                for a in 0..3 {
+                    let got = u[a * s + n].to_f64();
+                    assert!(
+                        (got - b[a]).abs() <= tol * (1e-3 + b[a].abs()),
+                        "{pattern:?} step {step} node {n} component {a}: {got:e} vs {:e}",
+                        b[a]
+                    );
+                }
+            }
+        }
+        assert!(edge > 0, "the wall rows must reach the edge-node path");
+    }
+    for pattern in [Pattern::Aa, Pattern::Ab] {
+        go::<f64>(pattern, 1e-12);
+        go::<f32>(pattern, 1e-5);
     }
 }

@@ -3,14 +3,16 @@
 //! One step, from the state at time t (node positions x, fluid populations):
 //! 1. membrane forces F(x) (plus the external force, if any);
 //! 2. clear the force field where the previous step spread, spread F with the kernel;
-//! 3. one lattice Boltzmann step (Guo forcing picks the field up in the collision);
-//! 4. interpolate the new velocity u (with the half-force correction of the same field) at x;
-//! 5. move the nodes, x += u (dt = 1), and check them.
+//! 3. one lattice Boltzmann step (Guo forcing picks the field up in the collision, and the
+//!    forced registers store the velocity u = (sum f c + F/2)/rho that the collision used);
+//! 4. interpolate that velocity, the fluid's at time t with the half-force of F(x(t)), at x;
+//! 5. move the nodes, x += u (dt = 1, forward Euler), and check them.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use squeeze_lattice::{Fluid, FluidConfig, Geometry, Neck, Precision};
 use squeeze_membrane::{frequency_for_faces, icosphere, Edge, Energies, Membrane};
@@ -106,6 +108,75 @@ fn norm(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
+/// Moves one membrane node by its interpolated velocity, `x += u`, held out of the walls (see
+/// `Coupled::step`); `u` becomes the displacement actually made. Returns 1 if the node touched
+/// a wall, or the node and the cause of an instability.
+fn move_node(
+    geom: &Geometry,
+    window: &Window,
+    v: usize,
+    x: &mut [f64; 3],
+    u: &mut [f64; 3],
+) -> Result<usize, (usize, String)> {
+    let mut next = [x[0] + u[0], x[1] + u[1], x[2] + u[2]];
+    if !next.iter().all(|c| c.is_finite()) {
+        return Err((v, format!("membrane node {v} has a non-finite position")));
+    }
+    // Far from walls (the usual case) the window answers without the geometry.
+    let (sf, grad) = if window.all_fluid_around(next) {
+        (0.0, [0.0; 3])
+    } else {
+        solid_fraction_grad(geom, next)
+    };
+    let mut contact = 0;
+    if sf > 0.5 {
+        // No penetration: the wall is impermeable to the membrane. Remove the velocity
+        // component along the wall normal (the gradient of the solid fraction).
+        contact = 1;
+        let g = norm(grad);
+        if g > 0.0 {
+            let n = grad.map(|c| c / g);
+            let un = u[0] * n[0] + u[1] * n[1] + u[2] * n[2];
+            if un > 0.0 {
+                for a in 0..3 {
+                    u[a] -= un * n[a];
+                }
+            }
+        }
+        // Then project the position back onto the wall surface (solid fraction 1/2) along the
+        // gradient, so the node slides along the wall instead of stopping.
+        next = [x[0] + u[0], x[1] + u[1], x[2] + u[2]];
+        for _ in 0..8 {
+            let (sf, g) = solid_fraction_grad(geom, next);
+            let g2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+            if sf <= 0.5 || g2 == 0.0 {
+                break;
+            }
+            let step_back = (sf - 0.5 + 1e-9) / g2;
+            for a in 0..3 {
+                next[a] -= step_back * g[a];
+            }
+        }
+        if solid_fraction(geom, next) > 0.5 {
+            next = *x;
+        }
+        for a in 0..3 {
+            u[a] = next[a] - x[a];
+        }
+        if solid_fraction(geom, next) > 0.5 {
+            return Err((
+                v,
+                format!(
+                    "membrane node {v} entered the wall at ({:.2}, {:.2}, {:.2})",
+                    next[0], next[1], next[2]
+                ),
+            ));
+        }
+    }
+    *x = next;
+    Ok(contact)
+}
+
 impl Coupled {
     /// Builds the fluid at rest and the spherical capsule at its initial position.
     pub fn new(
@@ -199,7 +270,9 @@ impl Coupled {
         self.fluid.step();
         let t3 = Instant::now();
         let step = self.fluid.time();
-        self.window.sample_velocity_own_force(&self.fluid);
+        // The velocity the collision used at the window's cells (Guo's velocity at time t, with
+        // the half-force of the field just spread), and its largest value.
+        let wmax = self.window.read_step_velocity(&self.fluid);
         let t4 = Instant::now();
         let times = &mut self.times;
         times.forces_and_fit += (t1 - t0).as_secs_f64();
@@ -207,17 +280,6 @@ impl Coupled {
         times.fluid += (t3 - t2).as_secs_f64();
         times.sample += (t4 - t3).as_secs_f64();
         times.steps += 1;
-        // Largest speed in the window (squared: one square root, not one per cell).
-        let wmax = self
-            .window
-            .vel
-            .iter()
-            .map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-            .fold(
-                0.0,
-                |m: f64, s| if s.is_nan() { f64::NAN } else { m.max(s) },
-            )
-            .sqrt();
         if wmax.is_nan() {
             return Err(unstable(
                 step,
@@ -230,68 +292,31 @@ impl Coupled {
                 format!("fluid speed {wmax:.3e} next to the membrane exceeds {MAX_FLUID_SPEED}"),
             ));
         }
-        self.window.interpolate(cap.kernel, &cap.x, &mut cap.u);
+        // Interpolation and node update, one node at a time in parallel (each node's update
+        // reads only its own position and the window): the same values whatever the thread
+        // count, and the first failing node in vertex order is the one reported.
+        let (window, kernel) = (&self.window, cap.kernel);
         let geom = self.fluid.geometry();
-        cap.contacts = 0;
-        for (v, (x, u)) in cap.x.iter_mut().zip(cap.u.iter_mut()).enumerate() {
-            let mut next = [x[0] + u[0], x[1] + u[1], x[2] + u[2]];
-            if !next.iter().all(|c| c.is_finite()) {
-                return Err(unstable(
-                    step,
-                    format!("membrane node {v} has a non-finite position"),
-                ));
-            }
-            // Far from walls (the usual case) the window answers without the geometry.
-            let (sf, grad) = if self.window.all_fluid_around(next) {
-                (0.0, [0.0; 3])
-            } else {
-                solid_fraction_grad(geom, next)
-            };
-            if sf > 0.5 {
-                // No penetration: the wall is impermeable to the membrane. Remove the velocity
-                // component along the wall normal (the gradient of the solid fraction).
-                cap.contacts += 1;
-                let g = norm(grad);
-                if g > 0.0 {
-                    let n = grad.map(|c| c / g);
-                    let un = u[0] * n[0] + u[1] * n[1] + u[2] * n[2];
-                    if un > 0.0 {
-                        for a in 0..3 {
-                            u[a] -= un * n[a];
-                        }
-                    }
-                }
-                // Then project the position back onto the wall surface (solid fraction 1/2)
-                // along the gradient, so the node slides along the wall instead of stopping.
-                next = [x[0] + u[0], x[1] + u[1], x[2] + u[2]];
-                for _ in 0..8 {
-                    let (sf, g) = solid_fraction_grad(geom, next);
-                    let g2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
-                    if sf <= 0.5 || g2 == 0.0 {
-                        break;
-                    }
-                    let step_back = (sf - 0.5 + 1e-9) / g2;
-                    for a in 0..3 {
-                        next[a] -= step_back * g[a];
-                    }
-                }
-                if solid_fraction(geom, next) > 0.5 {
-                    next = *x;
-                }
-                for a in 0..3 {
-                    u[a] = next[a] - x[a];
-                }
-                if solid_fraction(geom, next) > 0.5 {
-                    return Err(unstable(
-                        step,
-                        format!(
-                            "membrane node {v} entered the wall at ({:.2}, {:.2}, {:.2})",
-                            next[0], next[1], next[2]
-                        ),
-                    ));
-                }
-            }
-            *x = next;
+        let result = cap
+            .x
+            .par_iter_mut()
+            .zip(cap.u.par_iter_mut())
+            .enumerate()
+            .map(|(v, (x, u))| {
+                *u = window.interpolate_one(kernel, v, *x);
+                move_node(geom, window, v, x, u)
+            })
+            .reduce(
+                || Ok(0),
+                |a, b| match (a, b) {
+                    (Ok(a), Ok(b)) => Ok(a + b),
+                    (Err(a), Err(b)) => Err(if a.0 <= b.0 { a } else { b }),
+                    (Err(e), Ok(_)) | (Ok(_), Err(e)) => Err(e),
+                },
+            );
+        match result {
+            Ok(contacts) => cap.contacts = contacts,
+            Err((_, cause)) => return Err(unstable(step, cause)),
         }
         self.times.advect += t4.elapsed().as_secs_f64();
         Ok(())

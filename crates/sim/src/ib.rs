@@ -615,6 +615,71 @@ impl Window {
         self.sample(fluid, true)
     }
 
+    /// Fills the window's velocities from the velocity the lattice's last collision used
+    /// ([`Lattice::step_velocity`]): Guo's velocity, with the half-force correction of the field
+    /// that [`Window::add_to`] put there, at the time before the step. Valid when every
+    /// covered fluid cell lay in the last step's forced spans, which `add_to` guarantees (it
+    /// grows the span over every covered fluid cell). Solid cells get the wall velocity,
+    /// uncovered cells zero, as in [`Window::sample_velocity`]. Returns the largest speed over
+    /// the cells (NaN if any velocity is NaN).
+    ///
+    /// Three loads per cell instead of the nineteen scattered population loads of sampling.
+    pub fn read_step_velocity(&mut self, fluid: &Fluid) -> f64 {
+        fn go<T: Real>(w: &mut Window, l: &Lattice<T>) -> f64 {
+            let (u, stride) = (l.step_velocity(), l.stride());
+            let geom = l.geometry();
+            let [d0, d1, _] = w.dims;
+            let d0 = d0.max(1);
+            let (origin, nodes, need) = (w.origin, &w.node, &w.need);
+            const ROWS: usize = 16;
+            let max2 = w
+                .vel
+                .par_chunks_mut(d0 * ROWS)
+                .enumerate()
+                .map(|(task, out)| {
+                    let first = task * ROWS * d0;
+                    let mut m = 0.0f64;
+                    let mut nan = false;
+                    for (k, v) in out.iter_mut().enumerate() {
+                        let cell = first + k;
+                        let n = nodes[cell];
+                        *v = if !need[cell] {
+                            [0.0; 3]
+                        } else if n == SOLID {
+                            let z = origin[2] + (cell / d0 / d1) as i64;
+                            geom.wall_velocity_at(z)
+                        } else {
+                            let n = n as usize;
+                            [0, 1, 2].map(|a| u[a * stride + n].to_f64())
+                        };
+                        let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                        nan |= s2.is_nan();
+                        m = m.max(s2);
+                    }
+                    if nan {
+                        f64::NAN
+                    } else {
+                        m
+                    }
+                })
+                .reduce(
+                    || 0.0,
+                    |a, b| {
+                        if a.is_nan() || b.is_nan() {
+                            f64::NAN
+                        } else {
+                            a.max(b)
+                        }
+                    },
+                );
+            max2.sqrt()
+        }
+        match fluid {
+            Fluid::F64(l) => go(self, l),
+            Fluid::F32(l) => go(self, l),
+        }
+    }
+
     fn sample(&mut self, fluid: &Fluid, own_force: bool) {
         fn go<T: Real>(w: &mut Window, l: &Lattice<T>, own_force: bool) {
             let lay = Layout::of(l);
@@ -905,41 +970,44 @@ impl Window {
             .par_iter()
             .zip(out.par_iter_mut())
             .enumerate()
-            .for_each(|(k, (p, o))| {
-                let (s, norm) = self.stencil(kernel, k, *p);
-                // Per x offset a and component: sum over (b, c) of wbc * v, twelve contiguous
-                // values per stencil row; the x weights are applied once at the end.
-                let mut acc = [0.0f64; 12];
-                for c in 0..s.n {
-                    for b in 0..s.n {
-                        let wbc = s.w[1][b] * s.w[2][c];
-                        let row =
-                            self.cell([s.base[0], s.base[1] + b as i64, s.base[2] + c as i64]);
-                        let v = &self.vel[row..row + s.n];
-                        if self.any_solid {
-                            for (a, v) in v.iter().enumerate() {
-                                if self.node[row + a] != SOLID {
-                                    for e in 0..3 {
-                                        acc[3 * a + e] += wbc * v[e];
-                                    }
-                                }
-                            }
-                        } else {
-                            for (acc, v) in acc.iter_mut().zip(v.as_flattened()) {
-                                *acc += wbc * v;
+            .for_each(|(k, (p, o))| *o = self.interpolate_one(kernel, k, *p));
+    }
+
+    /// The window's velocity interpolated at point `k` of the last fit, at `p`.
+    #[inline]
+    pub fn interpolate_one(&self, kernel: Kernel, k: usize, p: [f64; 3]) -> [f64; 3] {
+        let (s, norm) = self.stencil(kernel, k, p);
+        // Per x offset a and component: sum over (b, c) of wbc * v, twelve contiguous values per
+        // stencil row; the x weights are applied once at the end.
+        let mut acc = [0.0f64; 12];
+        for c in 0..s.n {
+            for b in 0..s.n {
+                let wbc = s.w[1][b] * s.w[2][c];
+                let row = self.cell([s.base[0], s.base[1] + b as i64, s.base[2] + c as i64]);
+                let v = &self.vel[row..row + s.n];
+                if self.any_solid {
+                    for (a, v) in v.iter().enumerate() {
+                        if self.node[row + a] != SOLID {
+                            for e in 0..3 {
+                                acc[3 * a + e] += wbc * v[e];
                             }
                         }
                     }
-                }
-                let mut u = [0.0; 3];
-                for a in 0..s.n {
-                    let wa = s.w[0][a] * norm;
-                    for e in 0..3 {
-                        u[e] += wa * acc[3 * a + e];
+                } else {
+                    for (acc, v) in acc.iter_mut().zip(v.as_flattened()) {
+                        *acc += wbc * v;
                     }
                 }
-                *o = u;
-            });
+            }
+        }
+        let mut u = [0.0; 3];
+        for a in 0..s.n {
+            let wa = s.w[0][a] * norm;
+            for e in 0..3 {
+                u[e] += wa * acc[3 * a + e];
+            }
+        }
+        u
     }
 
     /// 1 / (sum of the stencil weights on fluid cells) where the stencil reaches solid cells
@@ -1243,6 +1311,26 @@ mod tests {
             .collect()
     }
 
+    /// The fluid of the coupled-sequence tests: 20 x 14 x 14, a short neck in the square duct
+    /// (walls inside the window), body-force driven, force field on.
+    fn sequence_fluid(precision: Precision, duct: Duct) -> Fluid {
+        let mut g = GeometryConfig::plain(20, 14, 14, duct);
+        if duct == Duct::Square {
+            g.neck = squeeze_lattice::NeckKind::Finite;
+            g.neck_radius = Some(3.5);
+            g.neck_length = Some(6);
+        }
+        let geom = g.resolve().unwrap();
+        let cfg = FluidConfig {
+            body_force: [1e-4, 0.0, 0.0],
+            precision,
+            ..FluidConfig::default()
+        };
+        let mut fluid = Fluid::from_config(&geom, &cfg).unwrap();
+        fluid.enable_force_field();
+        fluid
+    }
+
     #[test]
     fn own_force_sampling_equals_reading_the_field() {
         // The coupled step's sequence (clear, fit, spread, add, fluid step, sample) with points
@@ -1250,20 +1338,7 @@ mod tests {
         // f32: the window's own buffer gives exactly what the lattice's field gives.
         for precision in [Precision::F64, Precision::F32] {
             for duct in [Duct::Square, Duct::Periodic] {
-                let mut g = GeometryConfig::plain(20, 14, 14, duct);
-                if duct == Duct::Square {
-                    g.neck = squeeze_lattice::NeckKind::Finite;
-                    g.neck_radius = Some(3.5);
-                    g.neck_length = Some(6);
-                }
-                let geom = g.resolve().unwrap();
-                let cfg = FluidConfig {
-                    body_force: [1e-4, 0.0, 0.0],
-                    precision,
-                    ..FluidConfig::default()
-                };
-                let mut fluid = Fluid::from_config(&geom, &cfg).unwrap();
-                fluid.enable_force_field();
+                let mut fluid = sequence_fluid(precision, duct);
                 let mut s = 11;
                 let mut pts = cloud(&mut s, 40, 3.0, 8.0);
                 let mut w = Window::default();
@@ -1287,6 +1362,56 @@ mod tests {
                         from_field, w.vel,
                         "{precision:?} {duct:?} step {step}: own force differs from the field"
                     );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn step_velocity_is_the_sampled_velocity_before_the_step() {
+        // The coupled step's sequence (clear, fit, spread, add, fluid step, read) with points
+        // that move, in a duct with a neck (walls in the window) and a periodic box, f64 and
+        // f32: the velocity the collision used equals the velocity sampled from the
+        // populations just before the step, with the same field.
+        for precision in [Precision::F64, Precision::F32] {
+            for duct in [Duct::Square, Duct::Periodic] {
+                let mut fluid = sequence_fluid(precision, duct);
+                fluid.run(7);
+                let mut s = 11;
+                let mut pts = cloud(&mut s, 40, 3.0, 8.0);
+                let mut w = Window::default();
+                let tol = if precision == Precision::F64 {
+                    1e-15
+                } else {
+                    1e-8
+                };
+                for step in 0..5 {
+                    if step > 0 {
+                        w.clear_in(&mut fluid);
+                    }
+                    for p in pts.iter_mut() {
+                        p[0] += 0.3;
+                    }
+                    let f = cloud(&mut s, pts.len(), -1e-3, 2e-3);
+                    w.fit(Kernel::Peskin4, &pts, fluid.geometry(), fluid.solid_mask());
+                    w.spread(Kernel::Peskin4, &pts, &f);
+                    w.add_to(&mut fluid);
+                    w.sample_velocity(&fluid);
+                    let before = w.vel.clone();
+                    fluid.step();
+                    let vmax = w.read_step_velocity(&fluid);
+                    let mut largest: f64 = 0.0;
+                    for (cell, (a, b)) in before.iter().zip(&w.vel).enumerate() {
+                        for e in 0..3 {
+                            assert!(
+                                (a[e] - b[e]).abs() <= tol,
+                                "{precision:?} {duct:?} step {step} cell {cell}: {a:?} vs {b:?}"
+                            );
+                        }
+                        largest = largest.max((b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt());
+                    }
+                    assert!(before.iter().any(|v| v[0] != 0.0));
+                    assert_eq!(vmax, largest);
                 }
             }
         }

@@ -603,16 +603,13 @@ impl Window {
     /// read as a contiguous run (memory-level parallelism), with the same summation order as
     /// `Lattice::moments`.
     pub fn sample_velocity(&mut self, fluid: &Fluid) {
-        self.sample(fluid, false)
-    }
-
-    /// [`Window::sample_velocity`] for a lattice whose force field, at the window's cells, holds
-    /// exactly what [`Window::add_to`] put there from this window's force buffer (the field was
-    /// zero there before, as [`Window::clear_in`] leaves it): the half-force term then comes from
-    /// the buffer, rounded to the lattice's precision (the same values), instead of three more
-    /// scattered reads per cell. This is the coupled step's case.
-    pub fn sample_velocity_own_force(&mut self, fluid: &Fluid) {
-        self.sample(fluid, true)
+        fn go<T: Real>(w: &mut Window, l: &Lattice<T>) {
+            w.sample(l)
+        }
+        match fluid {
+            Fluid::F64(l) => go(self, l),
+            Fluid::F32(l) => go(self, l),
+        }
     }
 
     /// Fills the window's velocities from the velocity the lattice's last collision used
@@ -680,115 +677,105 @@ impl Window {
         }
     }
 
-    fn sample(&mut self, fluid: &Fluid, own_force: bool) {
-        fn go<T: Real>(w: &mut Window, l: &Lattice<T>, own_force: bool) {
-            let lay = Layout::of(l);
-            let geom = l.geometry();
-            let f = l.raw();
-            let solid = l.solid_mask();
-            let field = l.force_field();
-            let body = l.body_force();
-            if !w.fast_valid {
-                let inner = l.inner_mask();
-                w.fast.clear();
-                w.fast.extend(w.node.iter().map(|&n| {
-                    let x = n as usize % lay.nx;
-                    n != SOLID && inner[n as usize] && x >= 1 && x + 1 < lay.nx
-                }));
-                w.fast_valid = true;
+    fn sample<T: Real>(&mut self, l: &Lattice<T>) {
+        let w = self;
+        let lay = Layout::of(l);
+        let geom = l.geometry();
+        let f = l.raw();
+        let solid = l.solid_mask();
+        let field = l.force_field();
+        let body = l.body_force();
+        if !w.fast_valid {
+            let inner = l.inner_mask();
+            w.fast.clear();
+            w.fast.extend(w.node.iter().map(|&n| {
+                let x = n as usize % lay.nx;
+                n != SOLID && inner[n as usize] && x >= 1 && x + 1 < lay.nx
+            }));
+            w.fast_valid = true;
+        }
+        let [d0, d1, _] = w.dims;
+        let origin = w.origin;
+        let nodes = &w.node;
+        let need = &w.need;
+        let fast_cell = &w.fast;
+        // The force at a fluid node: the body force plus the field.
+        let force_at = |n: usize| -> [f64; 3] {
+            let mut force = body;
+            if !field.is_empty() {
+                for (e, fe) in force.iter_mut().enumerate() {
+                    *fe += field[e * lay.stride + n].to_f64();
+                }
             }
-            let [d0, d1, _] = w.dims;
-            let origin = w.origin;
-            let nodes = &w.node;
-            let need = &w.need;
-            let fast_cell = &w.fast;
-            let own = &w.force;
-            // The force at a fluid cell: the body force plus the field (or the window's buffer,
-            // rounded as the field stores it).
-            let force_at = |cell: usize, n: usize| -> [f64; 3] {
-                let mut force = body;
-                if own_force {
-                    for (e, fe) in force.iter_mut().enumerate() {
-                        *fe += T::from_f64(own[cell][e]).to_f64();
-                    }
-                } else if !field.is_empty() {
-                    for (e, fe) in force.iter_mut().enumerate() {
-                        *fe += field[e * lay.stride + n].to_f64();
-                    }
+            force
+        };
+        const CH: usize = 64;
+        // Source row (x = 0 node index) of every direction for the gather, or None where it
+        // lies outside a wall-bounded domain, and the moving-wall term per direction.
+        let sources = |row: usize| -> ([Option<usize>; Q], [f64; Q]) {
+            let z = origin[2] + (row / d1) as i64;
+            let y = origin[1] + (row % d1) as i64;
+            let mut src_row = [None; Q];
+            let mut wall_cu = [0.0; Q];
+            for i in 0..Q {
+                let (ys, zs) = (y - C[i][1] as i64, z - C[i][2] as i64);
+                let ys = if lay.py {
+                    ys.rem_euclid(lay.ny as i64)
+                } else {
+                    ys
+                };
+                let zs = if lay.pz {
+                    zs.rem_euclid(lay.nz as i64)
+                } else {
+                    zs
+                };
+                if ys >= 0 && ys < lay.ny as i64 && zs >= 0 && zs < lay.nz as i64 {
+                    src_row[i] = Some(lay.nx * (ys as usize + lay.ny * zs as usize));
                 }
-                force
-            };
-            const CH: usize = 64;
-            // Source row (x = 0 node index) of every direction for the gather, or None where it
-            // lies outside a wall-bounded domain, and the moving-wall term per direction.
-            let sources = |row: usize| -> ([Option<usize>; Q], [f64; Q]) {
-                let z = origin[2] + (row / d1) as i64;
-                let y = origin[1] + (row % d1) as i64;
-                let mut src_row = [None; Q];
-                let mut wall_cu = [0.0; Q];
+                let uw = geom.wall_velocity_at(zs);
+                let c = C[i];
+                wall_cu[i] =
+                    6.0 * W[i] * (c[0] as f64 * uw[0] + c[1] as f64 * uw[1] + c[2] as f64 * uw[2]);
+            }
+            (src_row, wall_cu)
+        };
+        // The data are cold after the fluid step: ask for a row's lines (memory-level
+        // parallelism) one row ahead of its sums.
+        let prefetch_row = |row: usize, src_row: &[Option<usize>; Q]| {
+            let z = origin[2] + (row / d1) as i64;
+            let y = origin[1] + (row % d1) as i64;
+            let x0 = origin[0].rem_euclid(lay.nx as i64) as usize;
+            let mut covered =
+                (0..d0).filter(|&a| need[row * d0 + a] && nodes[row * d0 + a] != SOLID);
+            if let (Some(lo), Some(hi)) = (covered.clone().next(), covered.next_back()) {
+                let per_line = 64 / std::mem::size_of::<T>();
                 for i in 0..Q {
-                    let (ys, zs) = (y - C[i][1] as i64, z - C[i][2] as i64);
-                    let ys = if lay.py {
-                        ys.rem_euclid(lay.ny as i64)
+                    let (slot, base) = if lay.local {
+                        (i, Some(lay.nx * (yw_of(y, &lay) + lay.ny * zw_of(z, &lay))))
                     } else {
-                        ys
+                        (if lay.aa { opposite(i) } else { i }, src_row[i])
                     };
-                    let zs = if lay.pz {
-                        zs.rem_euclid(lay.nz as i64)
-                    } else {
-                        zs
-                    };
-                    if ys >= 0 && ys < lay.ny as i64 && zs >= 0 && zs < lay.nz as i64 {
-                        src_row[i] = Some(lay.nx * (ys as usize + lay.ny * zs as usize));
-                    }
-                    let uw = geom.wall_velocity_at(zs);
-                    let c = C[i];
-                    wall_cu[i] = 6.0
-                        * W[i]
-                        * (c[0] as f64 * uw[0] + c[1] as f64 * uw[1] + c[2] as f64 * uw[2]);
-                }
-                (src_row, wall_cu)
-            };
-            // The data are cold after the fluid step: ask for a row's lines (memory-level
-            // parallelism) one row ahead of its sums.
-            let prefetch_row = |row: usize, src_row: &[Option<usize>; Q]| {
-                let z = origin[2] + (row / d1) as i64;
-                let y = origin[1] + (row % d1) as i64;
-                let x0 = origin[0].rem_euclid(lay.nx as i64) as usize;
-                let mut covered =
-                    (0..d0).filter(|&a| need[row * d0 + a] && nodes[row * d0 + a] != SOLID);
-                if let (Some(lo), Some(hi)) = (covered.clone().next(), covered.next_back()) {
-                    let per_line = 64 / std::mem::size_of::<T>();
-                    for i in 0..Q {
-                        let (slot, base) = if lay.local {
-                            (i, Some(lay.nx * (yw_of(y, &lay) + lay.ny * zw_of(z, &lay))))
-                        } else {
-                            (if lay.aa { opposite(i) } else { i }, src_row[i])
-                        };
-                        let Some(base) = base else { continue };
-                        let shift = if lay.local { 0 } else { -(C[i][0] as i64) };
-                        let (xa, xb) =
-                            (x0 as i64 + lo as i64 + shift, x0 as i64 + hi as i64 + shift);
-                        // (Wrapped by compares: a division per line costs more than
-                        // the prefetch saves.)
-                        let nx = lay.nx as i64;
-                        let mut xw = xa.rem_euclid(nx);
-                        let mut x = xa;
-                        while x <= xb + per_line as i64 {
-                            prefetch(f, slot * lay.stride + base + xw as usize);
-                            x += per_line as i64;
-                            xw += per_line as i64;
-                            while xw >= nx {
-                                xw -= nx;
-                            }
+                    let Some(base) = base else { continue };
+                    let shift = if lay.local { 0 } else { -(C[i][0] as i64) };
+                    let (xa, xb) = (x0 as i64 + lo as i64 + shift, x0 as i64 + hi as i64 + shift);
+                    // (Wrapped by compares: a division per line costs more than
+                    // the prefetch saves.)
+                    let nx = lay.nx as i64;
+                    let mut xw = xa.rem_euclid(nx);
+                    let mut x = xa;
+                    while x <= xb + per_line as i64 {
+                        prefetch(f, slot * lay.stride + base + xw as usize);
+                        x += per_line as i64;
+                        xw += per_line as i64;
+                        while xw >= nx {
+                            xw -= nx;
                         }
                     }
                 }
-            };
-            let sample_row = |row: usize,
-                              out: &mut [[f64; 3]],
-                              src_row: [Option<usize>; Q],
-                              wall_cu: [f64; Q]| {
+            }
+        };
+        let sample_row =
+            |row: usize, out: &mut [[f64; 3]], src_row: [Option<usize>; Q], wall_cu: [f64; Q]| {
                 let z = origin[2] + (row / d1) as i64;
                 let x0 = origin[0].rem_euclid(lay.nx as i64) as usize;
                 let cells_of_row = row * d0..row * d0 + d0;
@@ -852,7 +839,7 @@ impl Window {
                                 out[cell] = [0.0; 3];
                                 continue;
                             }
-                            let force = force_at(row * d0 + cell, n0 + cell - a);
+                            let force = force_at(n0 + cell - a);
                             let j = [jx[k], jy[k], jz[k]];
                             out[cell] = [0, 1, 2].map(|e| (j[e] + 0.5 * force[e]) / rho[k]);
                         }
@@ -925,43 +912,38 @@ impl Window {
                         } else if nodes[cell] == SOLID {
                             geom.wall_velocity_at(z)
                         } else {
-                            let force = force_at(cell, nodes[cell] as usize);
+                            let force = force_at(nodes[cell] as usize);
                             [0, 1, 2].map(|b| (j[a][b] + 0.5 * force[b]) / rho[a])
                         };
                     }
                 }
             };
-            const ROWS: usize = 16;
-            w.vel
-                .par_chunks_mut(d0.max(1) * ROWS)
-                .enumerate()
-                .for_each(|(task, outs)| {
-                    let first = task * ROWS;
-                    let rows = outs.len() / d0.max(1);
-                    // Requests run AHEAD rows in front of the sums (measured: 3 rows of
-                    // lead beat 1 by about 10 %).
-                    const AHEAD: usize = 3;
-                    let mut queue = [sources(first); AHEAD + 1];
-                    prefetch_row(first, &queue[0].0);
-                    for (r, q) in queue.iter_mut().enumerate().take(AHEAD.min(rows)).skip(1) {
-                        *q = sources(first + r);
-                        prefetch_row(first + r, &q.0);
+        const ROWS: usize = 16;
+        w.vel
+            .par_chunks_mut(d0.max(1) * ROWS)
+            .enumerate()
+            .for_each(|(task, outs)| {
+                let first = task * ROWS;
+                let rows = outs.len() / d0.max(1);
+                // Requests run AHEAD rows in front of the sums (measured: 3 rows of
+                // lead beat 1 by about 10 %).
+                const AHEAD: usize = 3;
+                let mut queue = [sources(first); AHEAD + 1];
+                prefetch_row(first, &queue[0].0);
+                for (r, q) in queue.iter_mut().enumerate().take(AHEAD.min(rows)).skip(1) {
+                    *q = sources(first + r);
+                    prefetch_row(first + r, &q.0);
+                }
+                for (r, out) in outs.chunks_mut(d0.max(1)).enumerate() {
+                    let (src_row, wall_cu) = queue[r % (AHEAD + 1)];
+                    if r + AHEAD < rows {
+                        let q = sources(first + r + AHEAD);
+                        prefetch_row(first + r + AHEAD, &q.0);
+                        queue[(r + AHEAD) % (AHEAD + 1)] = q;
                     }
-                    for (r, out) in outs.chunks_mut(d0.max(1)).enumerate() {
-                        let (src_row, wall_cu) = queue[r % (AHEAD + 1)];
-                        if r + AHEAD < rows {
-                            let q = sources(first + r + AHEAD);
-                            prefetch_row(first + r + AHEAD, &q.0);
-                            queue[(r + AHEAD) % (AHEAD + 1)] = q;
-                        }
-                        sample_row(first + r, out, src_row, wall_cu);
-                    }
-                });
-        }
-        match fluid {
-            Fluid::F64(l) => go(self, l, own_force),
-            Fluid::F32(l) => go(self, l, own_force),
-        }
+                    sample_row(first + r, out, src_row, wall_cu);
+                }
+            });
     }
 
     /// Interpolates the window's velocity at each point (points must lie in the fitted window).
@@ -1329,42 +1311,6 @@ mod tests {
         let mut fluid = Fluid::from_config(&geom, &cfg).unwrap();
         fluid.enable_force_field();
         fluid
-    }
-
-    #[test]
-    fn own_force_sampling_equals_reading_the_field() {
-        // The coupled step's sequence (clear, fit, spread, add, fluid step, sample) with points
-        // that move, in a duct with a neck (walls in the window) and a periodic box, f64 and
-        // f32: the window's own buffer gives exactly what the lattice's field gives.
-        for precision in [Precision::F64, Precision::F32] {
-            for duct in [Duct::Square, Duct::Periodic] {
-                let mut fluid = sequence_fluid(precision, duct);
-                let mut s = 11;
-                let mut pts = cloud(&mut s, 40, 3.0, 8.0);
-                let mut w = Window::default();
-                for step in 0..5 {
-                    if step > 0 {
-                        w.clear_in(&mut fluid);
-                    }
-                    for p in pts.iter_mut() {
-                        p[0] += 0.3;
-                    }
-                    let f = cloud(&mut s, pts.len(), -1e-3, 2e-3);
-                    w.fit(Kernel::Peskin4, &pts, fluid.geometry(), fluid.solid_mask());
-                    w.spread(Kernel::Peskin4, &pts, &f);
-                    w.add_to(&mut fluid);
-                    fluid.step();
-                    w.sample_velocity(&fluid);
-                    let from_field = w.vel.clone();
-                    w.sample_velocity_own_force(&fluid);
-                    assert!(from_field.iter().any(|v| v[0] != 0.0));
-                    assert_eq!(
-                        from_field, w.vel,
-                        "{precision:?} {duct:?} step {step}: own force differs from the field"
-                    );
-                }
-            }
-        }
     }
 
     #[test]

@@ -15,7 +15,8 @@
 //!
 //! # Performance and determinism
 //! All work happens on a window: the bounding box of the membrane grown by the kernel reach. Fluid
-//! velocities are evaluated once per covered window cell (not once per node-stencil pair), the
+//! velocities are read once per covered window cell (not once per node-stencil pair), in the
+//! coupled step from the velocities the collision stored (`Window::read_step_velocity`), the
 //! force is accumulated into the window in vertex order (in parallel over z slabs, each cell
 //! summed by one thread) and then added to the lattice's force field at the covered cells, growing
 //! each row's forced span over them (so clearing and the forced collision cost scale with the

@@ -357,6 +357,16 @@ fn node_moments<T: Real>(
     (rho, [0, 1, 2].map(|a| (j[a] + 0.5 * force[a]) / rho))
 }
 
+/// The larger of two values, NaN if either is NaN (`f64::max` would drop a NaN).
+#[inline]
+fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
 /// Largest fluid speed over the whole lattice (NaN if any velocity is NaN).
 pub fn max_fluid_speed(fluid: &Fluid) -> f64 {
     fn go<T: Real>(l: &Lattice<T>) -> f64 {
@@ -381,16 +391,7 @@ pub fn max_fluid_speed(fluid: &Fluid) -> f64 {
                 }
                 m
             })
-            .reduce(
-                || 0.0,
-                |a, b| {
-                    if a.is_nan() || b.is_nan() {
-                        f64::NAN
-                    } else {
-                        a.max(b)
-                    }
-                },
-            )
+            .reduce(|| 0.0, nan_max)
     }
     match fluid {
         Fluid::F64(l) => go(l),
@@ -637,7 +638,6 @@ impl Window {
                 .map(|(task, out)| {
                     let first = task * ROWS * d0;
                     let mut m = 0.0f64;
-                    let mut nan = false;
                     for (k, v) in out.iter_mut().enumerate() {
                         let cell = first + k;
                         let n = nodes[cell];
@@ -650,26 +650,11 @@ impl Window {
                             let n = n as usize;
                             [0, 1, 2].map(|a| u[a * stride + n].to_f64())
                         };
-                        let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-                        nan |= s2.is_nan();
-                        m = m.max(s2);
+                        m = nan_max(m, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
                     }
-                    if nan {
-                        f64::NAN
-                    } else {
-                        m
-                    }
+                    m
                 })
-                .reduce(
-                    || 0.0,
-                    |a, b| {
-                        if a.is_nan() || b.is_nan() {
-                            f64::NAN
-                        } else {
-                            a.max(b)
-                        }
-                    },
-                );
+                .reduce(|| 0.0, nan_max);
             max2.sqrt()
         }
         match fluid {

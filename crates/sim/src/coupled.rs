@@ -263,8 +263,8 @@ impl Coupled {
         );
         cap.energies = energies;
         let t1 = Instant::now();
-        self.window.spread(cap.kernel, &cap.x, &cap.f);
-        self.window.add_to(&mut self.fluid);
+        self.window
+            .spread_to(cap.kernel, &cap.x, &cap.f, &mut self.fluid);
         self.fitted = true;
         let t2 = Instant::now();
         self.fluid.step();

@@ -18,9 +18,12 @@
 //! velocities are read once per covered window cell (not once per node-stencil pair), in the
 //! coupled step from the velocities the collision stored (`Window::read_step_velocity`), the
 //! force is accumulated into the window in vertex order (in parallel over z slabs, each cell
-//! summed by one thread) and then added to the lattice's force field at the covered cells, growing
-//! each row's forced span over them (so clearing and the forced collision cost scale with the
-//! membrane, not the domain). The result is independent of the thread count: every parallel loop
+//! summed by one thread) and each slab's rows are added to the lattice's force field at the
+//! covered cells by the thread that summed them, growing each row's forced span over them (so
+//! clearing and the forced collision cost scale with the membrane, not the domain). The passes
+//! that touch lattice lines a few cells per row at a time (reading the step velocity, clearing
+//! the field) ask for them a few rows ahead: after a sweep they are cold, and such short pieces
+//! of rows give the hardware prefetcher nothing to follow. The result is independent of the thread count: every parallel loop
 //! computes independent per-item values.
 
 use rayon::prelude::*;
@@ -452,6 +455,9 @@ pub struct Window {
     node: Vec<u32>,
     /// Whether some point's stencil covers the cell (only those cells are sampled).
     need: Vec<bool>,
+    /// Per window row, the x range (window cells `lo..hi`) that holds its covered cells
+    /// (empty where none is).
+    cover: Vec<(u32, u32)>,
     /// Stencil, wall normalisation and position of every point of the last fit (or spread).
     stencils: Vec<(Stencil, f64, [f64; 3])>,
     /// The kernel the stencils were made with.
@@ -473,6 +479,75 @@ pub struct Window {
 }
 
 const SOLID: u32 = u32::MAX;
+
+/// Where window rows go in the lattice: its force field and per-row forced spans.
+struct RowSink<T> {
+    field: *mut T,
+    forced: *mut ForcedSpan,
+    rows: usize,
+    nx: usize,
+    stride: usize,
+}
+
+// SAFETY: a sink is shared by tasks that write disjoint rows (see `Window::spread_to`).
+unsafe impl<T: Send> Send for RowSink<T> {}
+unsafe impl<T: Send> Sync for RowSink<T> {}
+
+impl<T: Real> RowSink<T> {
+    fn new(field: &mut [T], forced: &mut [ForcedSpan], nx: usize, stride: usize) -> Self {
+        assert!(
+            field.len() >= 3 * stride,
+            "force field shorter than three components"
+        );
+        RowSink {
+            field: field.as_mut_ptr(),
+            rows: forced.len(),
+            forced: forced.as_mut_ptr(),
+            nx,
+            stride,
+        }
+    }
+
+    /// Adds one window row (`nodes`: its cells' lattice nodes, `need`: whether a stencil covers
+    /// them) to the field on covered fluid cells (the share on solid cells is dropped: the wall
+    /// carries it) and grows the lattice row's span over the nodes written.
+    ///
+    /// # Safety
+    /// The nodes must be nodes of the lattice the pointers belong to, and no other thread may
+    /// touch their row meanwhile.
+    #[inline]
+    unsafe fn add_row(&self, nodes: &[u32], need: &[bool], force: &[[f64; 3]]) {
+        let Some(row) = nodes
+            .iter()
+            .find(|&&n| n != SOLID)
+            .map(|&n| n as usize / self.nx)
+        else {
+            return;
+        };
+        assert!(row < self.rows, "window row outside the lattice");
+        let start = row * self.nx;
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for ((&n, &need), f) in nodes.iter().zip(need).zip(force) {
+            if need && n != SOLID {
+                let n = n as usize;
+                assert!(
+                    n < self.stride && n - start < self.nx,
+                    "window node off its row"
+                );
+                for (a, &fa) in f.iter().enumerate() {
+                    let p = self.field.add(a * self.stride + n);
+                    *p += T::from_f64(fa);
+                }
+                let x = n - start;
+                lo = lo.min(x);
+                hi = hi.max(x + 1);
+            }
+        }
+        if lo < hi {
+            (*self.forced.add(row)).include(lo, hi);
+        }
+    }
+}
 
 impl Window {
     pub fn len(&self) -> usize {
@@ -537,11 +612,24 @@ impl Window {
             self.map(geom, solid);
             self.map_key = Some((self.origin, self.dims, geom.clone()));
         }
+        let d0 = self.dims[0].max(1);
+        self.cover.clear();
+        self.cover.resize(n / d0, (u32::MAX, 0));
+        let d1 = self.dims[1];
         for (s, _, _) in &stencils {
+            let x = (s.base[0] - lo[0]) as usize;
+            let (y, z) = ((s.base[1] - lo[1]) as usize, (s.base[2] - lo[2]) as usize);
             for c in 0..s.n {
                 for b in 0..s.n {
-                    let row = self.cell([s.base[0], s.base[1] + b as i64, s.base[2] + c as i64]);
-                    self.need[row..row + s.n].iter_mut().for_each(|v| *v = true);
+                    let r = y + b + d1 * (z + c);
+                    let cells = &mut self.need[r * d0 + x..r * d0 + x + s.n];
+                    // (A fixed-size copy for the 4-point kernel: one store, not a memset call.)
+                    match cells.len() {
+                        4 => cells.copy_from_slice(&[true; 4]),
+                        _ => cells.fill(true),
+                    }
+                    let span = &mut self.cover[r];
+                    *span = (span.0.min(x as u32), span.1.max((x + s.n) as u32));
                 }
             }
         }
@@ -552,6 +640,51 @@ impl Window {
         }
         self.stencils = stencils;
         self.kernel = Some(kernel);
+    }
+
+    /// Asks for the lines of `v` (SoA, components `stride` apart) that window row `r`'s covered
+    /// fluid cells use, into L2: a few cells of a row give the hardware prefetcher no stream
+    /// to follow, and the lines are cold after a sweep.
+    #[inline]
+    fn prefetch_row<T>(&self, v: &[T], stride: usize, r: usize) {
+        self.prefetch_row_raw(v.as_ptr(), v.len(), stride, r)
+    }
+
+    #[inline]
+    fn prefetch_row_raw<T>(&self, v: *const T, len: usize, stride: usize, r: usize) {
+        let Some(&(lo, hi)) = self.cover.get(r) else {
+            return;
+        };
+        if lo >= hi {
+            return;
+        }
+        let per_line = (64 / std::mem::size_of::<T>().max(1)).max(1);
+        let cells = &self.node[r * self.dims[0]..(r + 1) * self.dims[0]];
+        let touch = |x: usize| {
+            let n = cells[x];
+            if n != SOLID {
+                for a in 0..3 {
+                    let i = a * stride + n as usize;
+                    #[cfg(target_arch = "x86_64")]
+                    if i < len {
+                        // SAFETY: prefetching never faults; the address is inside the buffer.
+                        unsafe {
+                            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+                            _mm_prefetch::<_MM_HINT_T1>(v.add(i) as *const i8);
+                        }
+                    }
+                    #[cfg(not(target_arch = "x86_64"))]
+                    let _ = (v, i, len);
+                }
+            }
+        };
+        let (lo, hi) = (lo as usize, hi as usize);
+        let mut x = lo;
+        while x < hi {
+            touch(x);
+            x += per_line;
+        }
+        touch(hi - 1);
     }
 
     /// Maps every cell of the box to its lattice node (`SOLID` for solid cells and cells
@@ -629,32 +762,43 @@ impl Window {
             let geom = l.geometry();
             let [d0, d1, _] = w.dims;
             let d0 = d0.max(1);
+            let mut vel = std::mem::take(&mut w.vel);
             let (origin, nodes, need) = (w.origin, &w.node, &w.need);
             const ROWS: usize = 16;
-            let max2 = w
-                .vel
+            // Rows whose lines are asked for ahead of the one being read.
+            const AHEAD: usize = 3;
+            let wr = &*w;
+            let max2 = vel
                 .par_chunks_mut(d0 * ROWS)
                 .enumerate()
                 .map(|(task, out)| {
-                    let first = task * ROWS * d0;
+                    let first_row = task * ROWS;
+                    for r in first_row..first_row + AHEAD {
+                        wr.prefetch_row(u, stride, r);
+                    }
                     let mut m = 0.0f64;
-                    for (k, v) in out.iter_mut().enumerate() {
-                        let cell = first + k;
-                        let n = nodes[cell];
-                        *v = if !need[cell] {
-                            [0.0; 3]
-                        } else if n == SOLID {
-                            let z = origin[2] + (cell / d0 / d1) as i64;
-                            geom.wall_velocity_at(z)
-                        } else {
-                            let n = n as usize;
-                            [0, 1, 2].map(|a| u[a * stride + n].to_f64())
-                        };
-                        m = nan_max(m, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                    for (i, out) in out.chunks_mut(d0).enumerate() {
+                        let r = first_row + i;
+                        wr.prefetch_row(u, stride, r + AHEAD);
+                        for (k, v) in out.iter_mut().enumerate() {
+                            let cell = r * d0 + k;
+                            let n = nodes[cell];
+                            *v = if !need[cell] {
+                                [0.0; 3]
+                            } else if n == SOLID {
+                                let z = origin[2] + (cell / d0 / d1) as i64;
+                                geom.wall_velocity_at(z)
+                            } else {
+                                let n = n as usize;
+                                [0, 1, 2].map(|a| u[a * stride + n].to_f64())
+                            };
+                            m = nan_max(m, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                        }
                     }
                     m
                 })
                 .reduce(|| 0.0, nan_max);
+            w.vel = vel;
             max2.sqrt()
         }
         match fluid {
@@ -1012,6 +1156,55 @@ impl Window {
     /// thread, in vertex order, so the result is bit-identical to a serial sweep for any thread
     /// count.
     pub fn spread(&mut self, kernel: Kernel, points: &[[f64; 3]], forces: &[[f64; 3]]) {
+        self.spread_slabs::<f64>(kernel, points, forces, None);
+    }
+
+    /// [`Window::spread`] followed by [`Window::add_to`], fused: each z slab's rows are added to
+    /// the lattice by the thread that summed them, while they are in its cache (same values as
+    /// the two calls in turn). Where the window is wider than a periodic box (two window rows
+    /// on one lattice row) the rows are added serially after the spread.
+    pub fn spread_to(
+        &mut self,
+        kernel: Kernel,
+        points: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        fluid: &mut Fluid,
+    ) {
+        fn go<T: Real>(
+            w: &mut Window,
+            kernel: Kernel,
+            points: &[[f64; 3]],
+            forces: &[[f64; 3]],
+            l: &mut Lattice<T>,
+        ) {
+            let g = l.geometry();
+            let (py, pz) = g.periodic_yz();
+            let (nx, ny, nz) = (g.nx, g.ny, g.nz);
+            let stride = l.stride();
+            // Window rows map to distinct lattice rows unless the box wraps onto itself.
+            let wraps = (py && w.dims[1] > ny) || (pz && w.dims[2] > nz);
+            let (field, forced) = l.force_field_rows_mut();
+            if !wraps {
+                let sink = RowSink::new(field, forced, nx, stride);
+                w.spread_slabs(kernel, points, forces, Some(sink));
+            } else {
+                w.spread_slabs::<T>(kernel, points, forces, None);
+                w.add_to_field(field, forced, nx, stride);
+            }
+        }
+        match fluid {
+            Fluid::F64(l) => go(self, kernel, points, forces, l),
+            Fluid::F32(l) => go(self, kernel, points, forces, l),
+        }
+    }
+
+    fn spread_slabs<T: Real>(
+        &mut self,
+        kernel: Kernel,
+        points: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        sink: Option<RowSink<T>>,
+    ) {
         const SLAB: usize = 2;
         let fresh = points.len() != self.stencils.len()
             || self.kernel != Some(kernel)
@@ -1035,6 +1228,7 @@ impl Window {
         let plane = d0 * d1;
         let origin = self.origin;
         let node = &self.node;
+        let need = &self.need;
         let any_solid = self.any_solid;
         let cell = |p: [i64; 3]| {
             let a = (p[0] - origin[0]) as usize;
@@ -1083,6 +1277,20 @@ impl Window {
                         }
                     }
                 }
+                if let Some(sink) = &sink {
+                    let d0 = d0.max(1);
+                    let rows = chunk.len() / d0;
+                    for r in 0..rows {
+                        let cells = first + r * d0..first + (r + 1) * d0;
+                        let local = r * d0..(r + 1) * d0;
+                        // SAFETY: the lattice rows of distinct window rows are distinct
+                        // (`wraps` is false in `spread_to`), so no two tasks touch the same field
+                        // entries or spans; the pointers outlive the parallel loop.
+                        unsafe {
+                            sink.add_row(&node[cells.clone()], &need[cells], &chunk[local]);
+                        }
+                    }
+                }
             });
         self.stencils = stencils;
     }
@@ -1093,7 +1301,15 @@ impl Window {
         fn go<T: Real>(w: &Window, l: &mut Lattice<T>) {
             let (nx, stride) = (l.geometry().nx, l.stride());
             let (field, forced) = l.force_field_rows_mut();
+            const AHEAD: usize = 4;
+            let (ptr, len) = (field.as_ptr(), field.len());
+            for r in 0..AHEAD {
+                w.prefetch_row_raw(ptr, len, stride, r);
+            }
+            let mut r = 0;
             w.for_each_row(nx, |row, cells| {
+                w.prefetch_row_raw(ptr, len, stride, r + AHEAD);
+                r += 1;
                 let Some(row) = row else { return };
                 forced[row] = ForcedSpan::NONE;
                 for (&n, _) in cells.filter(|(&n, &need)| need && n != SOLID) {
@@ -1116,31 +1332,31 @@ impl Window {
         fn go<T: Real>(w: &Window, l: &mut Lattice<T>) {
             let (nx, stride) = (l.geometry().nx, l.stride());
             let (field, forced) = l.force_field_rows_mut();
-            let mut k = 0;
-            w.for_each_row(nx, |row, cells| {
-                let start = row.map_or(0, |r| r * nx);
-                let (mut lo, mut hi) = (usize::MAX, 0);
-                for (&n, &need) in cells {
-                    // Cells no stencil covers hold no force.
-                    if need && n != SOLID {
-                        let f = w.force[k];
-                        for a in 0..3 {
-                            field[a * stride + n as usize] += T::from_f64(f[a]);
-                        }
-                        let x = n as usize - start;
-                        lo = lo.min(x);
-                        hi = hi.max(x + 1);
-                    }
-                    k += 1;
-                }
-                if let (true, Some(row)) = (lo < hi, row) {
-                    forced[row].include(lo, hi);
-                }
-            });
+            w.add_to_field(field, forced, nx, stride);
         }
         match fluid {
             Fluid::F64(l) => go(self, l),
             Fluid::F32(l) => go(self, l),
+        }
+    }
+
+    fn add_to_field<T: Real>(
+        &self,
+        field: &mut [T],
+        forced: &mut [ForcedSpan],
+        nx: usize,
+        stride: usize,
+    ) {
+        let sink = RowSink::new(field, forced, nx, stride);
+        let d0 = self.dims[0].max(1);
+        for ((nodes, need), force) in self
+            .node
+            .chunks(d0)
+            .zip(self.need.chunks(d0))
+            .zip(self.force.chunks(d0))
+        {
+            // SAFETY: exclusive borrows of the field and spans are held for the loop.
+            unsafe { sink.add_row(nodes, need, force) };
         }
     }
 
@@ -1506,6 +1722,79 @@ mod tests {
         for r in &results {
             for (x, y) in r.force.iter().zip(&reference) {
                 assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits));
+            }
+        }
+    }
+
+    /// The lattice's force field (as f64 bits) and forced spans.
+    fn field_state(fluid: &mut Fluid) -> (Vec<u64>, Vec<(u32, u32)>) {
+        fn go<T: Real>(l: &mut Lattice<T>) -> (Vec<u64>, Vec<(u32, u32)>) {
+            let (field, spans) = l.force_field_rows_mut();
+            (
+                field.iter().map(|v| v.to_f64().to_bits()).collect(),
+                spans.iter().map(|s| (s.lo, s.hi)).collect(),
+            )
+        }
+        match fluid {
+            Fluid::F64(l) => go(l),
+            Fluid::F32(l) => go(l),
+        }
+    }
+
+    #[test]
+    fn fused_spreading_equals_spread_then_add() {
+        // A duct with a neck (walls in the window), a periodic box the window fits in (rows
+        // added in parallel) and one it does not (the window wraps onto itself in y and z:
+        // rows added serially); f64 and f32; two rounds, the second after a clear and a move.
+        let cases = [
+            (Duct::Square, 0.3, 17.0),
+            (Duct::Periodic, 2.3, 9.0),
+            (Duct::Periodic, 0.3, 18.0),
+        ];
+        for (duct, lo, span) in cases {
+            for precision in [Precision::F64, Precision::F32] {
+                let mut s = 5;
+                let pts = cloud(&mut s, 200, lo, span);
+                let forces = cloud(&mut s, 200, -1.0, 2.0);
+                let moved: Vec<[f64; 3]> = pts.iter().map(|p| p.map(|c| c + 0.7)).collect();
+                let fresh = || {
+                    let mut g = GeometryConfig::plain(24, 20, 20, duct);
+                    if duct == Duct::Square {
+                        g.neck = squeeze_lattice::NeckKind::Finite;
+                        g.neck_radius = Some(5.5);
+                        g.neck_length = Some(8);
+                    }
+                    let cfg = FluidConfig {
+                        precision,
+                        ..FluidConfig::default()
+                    };
+                    let mut f = Fluid::from_config(&g.resolve().unwrap(), &cfg).unwrap();
+                    f.enable_force_field();
+                    f
+                };
+                let (mut a, mut b) = (fresh(), fresh());
+                let (mut wa, mut wb) = (Window::default(), Window::default());
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(3)
+                    .build()
+                    .unwrap();
+                for (round, p) in [&pts, &moved].into_iter().enumerate() {
+                    if round > 0 {
+                        wa.clear_in(&mut a);
+                        wb.clear_in(&mut b);
+                    }
+                    wa.fit(Kernel::Peskin4, p, a.geometry(), a.solid_mask());
+                    wb.fit(Kernel::Peskin4, p, b.geometry(), b.solid_mask());
+                    wa.spread(Kernel::Peskin4, p, &forces);
+                    wa.add_to(&mut a);
+                    pool.install(|| wb.spread_to(Kernel::Peskin4, p, &forces, &mut b));
+                    let (sa, sb) = (field_state(&mut a), field_state(&mut b));
+                    let case = format!("{duct:?} {lo} {precision:?} round {round}");
+                    assert!(sa.0.iter().any(|&v| v != 0), "{case}: no force");
+                    assert!(sa.1.iter().any(|s| s.0 < s.1), "{case}: no span");
+                    assert_eq!(sa.0, sb.0, "{case}: field");
+                    assert_eq!(sa.1, sb.1, "{case}: spans");
+                }
             }
         }
     }

@@ -1105,6 +1105,11 @@ impl Window {
                             }
                         }
                     }
+                } else if let Ok(v) = <&[f64; 12]>::try_from(v.as_flattened()) {
+                    // The 4-point kernel's row: a fixed length the compiler unrolls.
+                    for (acc, v) in acc.iter_mut().zip(v) {
+                        *acc += wbc * v;
+                    }
                 } else {
                     for (acc, v) in acc.iter_mut().zip(v.as_flattened()) {
                         *acc += wbc * v;
@@ -1268,6 +1273,11 @@ impl Window {
                                             g[k] += wbc * fa[3 * a + k];
                                         }
                                     }
+                                }
+                            } else if let Ok(g) = <&mut [f64; 12]>::try_from(g.as_flattened_mut()) {
+                                // The 4-point kernel's row: a fixed length the compiler unrolls.
+                                for (g, fa) in g.iter_mut().zip(&fa) {
+                                    *g += wbc * fa;
                                 }
                             } else {
                                 for (g, fa) in g.as_flattened_mut().iter_mut().zip(&fa) {

@@ -232,6 +232,8 @@ pub struct Workspace {
     len: Vec<f64>,
     /// Bending forces, summed apart from the other terms (see `Membrane::eval`).
     bend: Vec<[f64; 3]>,
+    /// The Jülicher gradient's second half (see `Membrane::bending_term`).
+    half_force: Vec<[f64; 3]>,
 }
 
 impl Workspace {
@@ -673,23 +675,48 @@ impl Membrane {
             }
             BendingModel::Julicher { .. } | BendingModel::JulicherReference => {
                 let Workspace {
-                    vm, va, theta, len, ..
+                    vm,
+                    va,
+                    theta,
+                    len,
+                    half_force,
+                    ..
                 } = ws;
+                // The edges and faces in two fixed halves, each pass's halves side by side
+                // (`rayon::join`): the term is the longest of the membrane's, and a fixed split
+                // gives the same sums whatever the number of threads.
+                let (e0, e1) = self.edges.split_at(self.edges.len() / 2);
+                let (f0, f1) = self.faces.split_at(self.faces.len() / 2);
+                let angles = |edges: &[Edge], th: &mut [f64], ln: &mut [f64]| {
+                    for ((e, t), l) in edges.iter().zip(th).zip(ln) {
+                        let h = hinge(x, e);
+                        *t = h.theta();
+                        *l = h.len;
+                    }
+                };
+                {
+                    let (t0, t1) = theta.split_at_mut(e0.len());
+                    let (l0, l1) = len.split_at_mut(e0.len());
+                    va.iter_mut().for_each(|v| *v = 0.0);
+                    let va = &mut *va;
+                    rayon::join(
+                        || angles(e0, t0, l0),
+                        || {
+                            angles(e1, t1, l1);
+                            for face in &self.faces {
+                                let a = crate::mesh::face_area(x, face) / 3.0;
+                                for &v in face {
+                                    va[v as usize] += a;
+                                }
+                            }
+                        },
+                    );
+                }
                 vm.iter_mut().for_each(|v| *v = 0.0);
-                va.iter_mut().for_each(|v| *v = 0.0);
-                for (n, e) in self.edges.iter().enumerate() {
-                    let h = hinge(x, e);
-                    theta[n] = h.theta();
-                    len[n] = h.len;
-                    let m = 0.25 * h.len * theta[n];
+                for ((e, &t), &l) in self.edges.iter().zip(theta.iter()).zip(len.iter()) {
+                    let m = 0.25 * l * t;
                     vm[e.i as usize] += m;
                     vm[e.j as usize] += m;
-                }
-                for face in &self.faces {
-                    let a = crate::mesh::face_area(x, face) / 3.0;
-                    for &v in face {
-                        va[v as usize] += a;
-                    }
                 }
                 let mut energy = 0.0;
                 for ((m, a), c0) in vm.iter_mut().zip(va.iter_mut()).zip(&self.spont) {
@@ -701,25 +728,42 @@ impl Membrane {
                     *a = 0.5 * kb * (c0 * c0 - two_h * two_h);
                 }
                 if let Some(f) = f {
-                    for (n, e) in self.edges.iter().enumerate() {
-                        let s = 0.25 * (vm[e.i as usize] + vm[e.j as usize]);
-                        let (th, l) = (theta[n], len[n]);
-                        // d(l theta) = theta dl + l dtheta; dl/dx_j = e/l = -dl/dx_i.
-                        let xi = x[e.i as usize];
-                        let xj = x[e.j as usize];
-                        let u = sub(xj, xi);
-                        let c = -s * th / l;
+                    let (vm, va, theta, len) = (&*vm, &*va, &*theta, &*len);
+                    let gradient =
+                        |edges: &[Edge], first: usize, faces: &[[u32; 3]], f: &mut [[f64; 3]]| {
+                            for (k, e) in edges.iter().enumerate() {
+                                let s = 0.25 * (vm[e.i as usize] + vm[e.j as usize]);
+                                let (th, l) = (theta[first + k], len[first + k]);
+                                // d(l theta) = theta dl + l dtheta; dl/dx_j = e/l = -dl/dx_i.
+                                let xi = x[e.i as usize];
+                                let xj = x[e.j as usize];
+                                let u = sub(xj, xi);
+                                let c = -s * th / l;
+                                for d in 0..3 {
+                                    f[e.j as usize][d] += c * u[d];
+                                    f[e.i as usize][d] -= c * u[d];
+                                }
+                                hinge(x, e).add_theta_gradient(x, e, -s * l, f);
+                            }
+                            for face in faces {
+                                let t = (va[face[0] as usize]
+                                    + va[face[1] as usize]
+                                    + va[face[2] as usize])
+                                    / 3.0;
+                                add_area_gradient(x, face, -t, f);
+                            }
+                        };
+                    half_force.clear();
+                    half_force.resize(x.len(), [0.0; 3]);
+                    let other = &mut *half_force;
+                    rayon::join(
+                        || gradient(e0, 0, f0, f),
+                        || gradient(e1, e0.len(), f1, other),
+                    );
+                    for (f, h) in f.iter_mut().zip(half_force.iter()) {
                         for d in 0..3 {
-                            f[e.j as usize][d] += c * u[d];
-                            f[e.i as usize][d] -= c * u[d];
+                            f[d] += h[d];
                         }
-                        hinge(x, e).add_theta_gradient(x, e, -s * l, f);
-                    }
-                    for face in &self.faces {
-                        let t =
-                            (va[face[0] as usize] + va[face[1] as usize] + va[face[2] as usize])
-                                / 3.0;
-                        add_area_gradient(x, face, -t, f);
                     }
                 }
                 energy

@@ -583,10 +583,9 @@ impl Window {
         // The stencils of the points, kept for `spread` and `interpolate` at the same points
         // (with the wall normalisation, filled in below once the cells are mapped).
         let mut stencils = std::mem::take(&mut self.stencils);
-        points
-            .par_iter()
-            .map(|p| (Stencil::new(kernel, *p), 1.0, *p))
-            .collect_into_vec(&mut stencils);
+        // (Serially: the fit runs beside the membrane forces, which keep the other thread.)
+        stencils.clear();
+        stencils.extend(points.iter().map(|p| (Stencil::new(kernel, *p), 1.0, *p)));
         let mut lo = [i64::MAX; 3];
         let mut hi = [i64::MIN; 3];
         for (s, _, _) in &stencils {

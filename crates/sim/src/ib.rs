@@ -480,6 +480,97 @@ pub struct Window {
 
 const SOLID: u32 = u32::MAX;
 
+/// What spreading one slab of z planes needs of the window.
+#[derive(Clone, Copy)]
+struct SlabCtx<'a> {
+    node: &'a [u32],
+    origin: [i64; 3],
+    d0: usize,
+    plane: usize,
+    any_solid: bool,
+}
+
+impl SlabCtx<'_> {
+    /// Zeroes slab `k` (`slab` planes, `chunk` its cells) and sums into it the share of every
+    /// point's force that lands there, in vertex order.
+    #[inline(always)]
+    fn accumulate(
+        &self,
+        k: usize,
+        slab: usize,
+        chunk: &mut [[f64; 3]],
+        stencils: &[(Stencil, f64, [f64; 3])],
+        forces: &[[f64; 3]],
+    ) {
+        let (origin, d0, plane) = (self.origin, self.d0, self.plane);
+        chunk.iter_mut().for_each(|f| *f = [0.0; 3]);
+        let (z_lo, z_hi) = ((k * slab) as i64, ((k + 1) * slab) as i64);
+        let first = k * slab * plane;
+        for ((s, norm, _), f) in stencils.iter().zip(forces) {
+            let z0 = s.base[2] - origin[2];
+            if z0 >= z_hi || z0 + s.n as i64 <= z_lo {
+                continue;
+            }
+            // The x weights (renormalised) times the force, once per point: each tap of a row
+            // is then wbc * fa, twelve contiguous values for a whole row of the 4-point stencil.
+            let fa: [f64; 12] = std::array::from_fn(|j| (s.w[0][j / 3] * norm) * f[j % 3]);
+            let base = (s.base[0] - origin[0]) as usize
+                + d0 * (s.base[1] - origin[1]) as usize
+                + plane * z0 as usize;
+            for c in 0..s.n {
+                let zc = z0 + c as i64;
+                if zc < z_lo || zc >= z_hi {
+                    continue;
+                }
+                for b in 0..s.n {
+                    let wbc = s.w[1][b] * s.w[2][c];
+                    let row = base + b * d0 + c * plane;
+                    let g = &mut chunk[row - first..row - first + s.n];
+                    if self.any_solid {
+                        for (a, g) in g.iter_mut().enumerate() {
+                            if self.node[row + a] != SOLID {
+                                for k in 0..3 {
+                                    g[k] += wbc * fa[3 * a + k];
+                                }
+                            }
+                        }
+                    } else if let Ok(g) = <&mut [f64; 12]>::try_from(g.as_flattened_mut()) {
+                        // The 4-point kernel's row: a fixed length the compiler unrolls.
+                        for (g, fa) in g.iter_mut().zip(&fa) {
+                            *g += wbc * fa;
+                        }
+                    } else {
+                        for (g, fa) in g.as_flattened_mut().iter_mut().zip(&fa) {
+                            *g += wbc * fa;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`SlabCtx::accumulate`] compiled for AVX (no FMA: the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn accumulate_avx(
+        &self,
+        k: usize,
+        slab: usize,
+        chunk: &mut [[f64; 3]],
+        stencils: &[(Stencil, f64, [f64; 3])],
+        forces: &[[f64; 3]],
+    ) {
+        self.accumulate(k, slab, chunk, stencils, forces)
+    }
+}
+
+/// Whether the CPU has AVX (detected once by the standard library, then a load).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn avx() -> bool {
+    std::arch::is_x86_feature_detected!("avx")
+}
+
 /// Where window rows go in the lattice: its force field and per-row forced spans.
 struct RowSink<T> {
     field: *mut T,
@@ -1087,14 +1178,34 @@ impl Window {
     /// The window's velocity interpolated at point `k` of the last fit, at `p`.
     #[inline]
     pub fn interpolate_one(&self, kernel: Kernel, k: usize, p: [f64; 3]) -> [f64; 3] {
+        #[cfg(target_arch = "x86_64")]
+        if avx() {
+            // SAFETY: the instruction set was detected at run time.
+            return unsafe { self.interpolate_one_avx(kernel, k, p) };
+        }
+        self.interpolate_body(kernel, k, p)
+    }
+
+    /// [`Window::interpolate_one`] compiled for AVX (four-wide multiplies and adds; no FMA, so
+    /// the same roundings and the same bits as the baseline build).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn interpolate_one_avx(&self, kernel: Kernel, k: usize, p: [f64; 3]) -> [f64; 3] {
+        self.interpolate_body(kernel, k, p)
+    }
+
+    #[inline(always)]
+    fn interpolate_body(&self, kernel: Kernel, k: usize, p: [f64; 3]) -> [f64; 3] {
         let (s, norm) = self.stencil(kernel, k, p);
+        let (d0, plane) = (self.dims[0], self.dims[0] * self.dims[1]);
+        let first = self.cell(s.base);
         // Per x offset a and component: sum over (b, c) of wbc * v, twelve contiguous values per
         // stencil row; the x weights are applied once at the end.
         let mut acc = [0.0f64; 12];
         for c in 0..s.n {
             for b in 0..s.n {
                 let wbc = s.w[1][b] * s.w[2][c];
-                let row = self.cell([s.base[0], s.base[1] + b as i64, s.base[2] + c as i64]);
+                let row = first + b * d0 + c * plane;
                 let v = &self.vel[row..row + s.n];
                 if self.any_solid {
                     for (a, v) in v.iter().enumerate() {
@@ -1230,62 +1341,29 @@ impl Window {
         let stencils = std::mem::take(&mut self.stencils);
         let [d0, d1, _] = self.dims;
         let plane = d0 * d1;
-        let origin = self.origin;
+        let slabs = SlabCtx {
+            node: &self.node,
+            origin: self.origin,
+            d0,
+            plane,
+            any_solid: self.any_solid,
+        };
         let node = &self.node;
         let need = &self.need;
-        let any_solid = self.any_solid;
-        let cell = |p: [i64; 3]| {
-            let a = (p[0] - origin[0]) as usize;
-            let b = (p[1] - origin[1]) as usize;
-            let c = (p[2] - origin[2]) as usize;
-            a + d0 * (b + d1 * c)
-        };
         self.force
             .par_chunks_mut((SLAB * plane).max(1))
             .enumerate()
             .for_each(|(k, chunk)| {
-                chunk.iter_mut().for_each(|f| *f = [0.0; 3]);
-                let (z_lo, z_hi) = ((k * SLAB) as i64, ((k + 1) * SLAB) as i64);
                 let first = k * SLAB * plane;
-                for ((s, norm, _), f) in stencils.iter().zip(forces) {
-                    let z0 = s.base[2] - origin[2];
-                    if z0 >= z_hi || z0 + s.n as i64 <= z_lo {
-                        continue;
-                    }
-                    // The x weights (renormalised) times the force, once per point: each tap
-                    // of a row is then wbc * fa, twelve contiguous values for a whole row of
-                    // the 4-point stencil.
-                    let fa: [f64; 12] = std::array::from_fn(|j| (s.w[0][j / 3] * norm) * f[j % 3]);
-                    for c in 0..s.n {
-                        let zc = z0 + c as i64;
-                        if zc < z_lo || zc >= z_hi {
-                            continue;
-                        }
-                        for b in 0..s.n {
-                            let wbc = s.w[1][b] * s.w[2][c];
-                            let row = cell([s.base[0], s.base[1] + b as i64, s.base[2] + c as i64]);
-                            let g = &mut chunk[row - first..row - first + s.n];
-                            if any_solid {
-                                for (a, g) in g.iter_mut().enumerate() {
-                                    if node[row + a] != SOLID {
-                                        for k in 0..3 {
-                                            g[k] += wbc * fa[3 * a + k];
-                                        }
-                                    }
-                                }
-                            } else if let Ok(g) = <&mut [f64; 12]>::try_from(g.as_flattened_mut()) {
-                                // The 4-point kernel's row: a fixed length the compiler unrolls.
-                                for (g, fa) in g.iter_mut().zip(&fa) {
-                                    *g += wbc * fa;
-                                }
-                            } else {
-                                for (g, fa) in g.as_flattened_mut().iter_mut().zip(&fa) {
-                                    *g += wbc * fa;
-                                }
-                            }
-                        }
-                    }
+                #[cfg(target_arch = "x86_64")]
+                if avx() {
+                    // SAFETY: the instruction set was detected at run time.
+                    unsafe { slabs.accumulate_avx(k, SLAB, chunk, &stencils, forces) };
+                } else {
+                    slabs.accumulate(k, SLAB, chunk, &stencils, forces);
                 }
+                #[cfg(not(target_arch = "x86_64"))]
+                slabs.accumulate(k, SLAB, chunk, &stencils, forces);
                 if let Some(sink) = &sink {
                     let d0 = d0.max(1);
                     let rows = chunk.len() / d0;
@@ -1732,6 +1810,58 @@ mod tests {
             for (x, y) in r.force.iter().zip(&reference) {
                 assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits));
             }
+        }
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx_paths_give_the_baseline_bits() {
+        if !avx() {
+            return;
+        }
+        // A duct with a neck (masked rows) and a periodic box (whole rows).
+        for duct in [Duct::Square, Duct::Periodic] {
+            let mut g = GeometryConfig::plain(24, 20, 20, duct);
+            if duct == Duct::Square {
+                g.neck = squeeze_lattice::NeckKind::Finite;
+                g.neck_radius = Some(5.5);
+                g.neck_length = Some(8);
+            }
+            let fluid = Fluid::from_config(&g.resolve().unwrap(), &FluidConfig::default()).unwrap();
+            let mut s = 23;
+            let pts = cloud(&mut s, 200, 1.3, 16.0);
+            let forces = cloud(&mut s, 200, -1.0, 2.0);
+            let mut w = window_with(Kernel::Peskin4, &fluid, &pts, |p| {
+                [0, 1, 2].map(|a| ((p[a] * 7 + p[(a + 1) % 3] * 3) % 11) as f64 * 0.01 - 0.05)
+            });
+            assert_eq!(w.any_solid, duct == Duct::Square);
+            for (k, p) in pts.iter().enumerate() {
+                let plain = w.interpolate_body(Kernel::Peskin4, k, *p);
+                // SAFETY: AVX was detected above.
+                let wide = unsafe { w.interpolate_one_avx(Kernel::Peskin4, k, *p) };
+                assert_eq!(plain.map(f64::to_bits), wide.map(f64::to_bits), "point {k}");
+            }
+            w.spread(Kernel::Peskin4, &pts, &forces);
+            let [d0, d1, d2] = w.dims;
+            let ctx = SlabCtx {
+                node: &w.node,
+                origin: w.origin,
+                d0,
+                plane: d0 * d1,
+                any_solid: w.any_solid,
+            };
+            let (mut a, mut b) = (vec![[1.0; 3]; 2 * d0 * d1], vec![[2.0; 3]; 2 * d0 * d1]);
+            let mut any = false;
+            for k in 0..d2 / 2 {
+                ctx.accumulate(k, 2, &mut a, &w.stencils, &forces);
+                // SAFETY: AVX was detected above.
+                unsafe { ctx.accumulate_avx(k, 2, &mut b, &w.stencils, &forces) };
+                for (x, y) in a.iter().zip(&b) {
+                    assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits), "slab {k}");
+                    any |= x != &[0.0; 3];
+                }
+            }
+            assert!(any, "no force spread");
         }
     }
 

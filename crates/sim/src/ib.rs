@@ -480,29 +480,26 @@ pub struct Window {
 
 const SOLID: u32 = u32::MAX;
 
-/// What spreading one slab of z planes needs of the window.
+/// What spreading one slab of `slab` z planes needs of the window.
 #[derive(Clone, Copy)]
 struct SlabCtx<'a> {
     node: &'a [u32],
     origin: [i64; 3],
     d0: usize,
     plane: usize,
+    slab: usize,
     any_solid: bool,
 }
+
+/// The points' stencils (with wall normalisation and position) and their forces.
+type Points<'a> = (&'a [(Stencil, f64, [f64; 3])], &'a [[f64; 3]]);
 
 impl SlabCtx<'_> {
     /// Zeroes slab `k` (`slab` planes, `chunk` its cells) and sums into it the share of every
     /// point's force that lands there, in vertex order.
     #[inline(always)]
-    fn accumulate(
-        &self,
-        k: usize,
-        slab: usize,
-        chunk: &mut [[f64; 3]],
-        stencils: &[(Stencil, f64, [f64; 3])],
-        forces: &[[f64; 3]],
-    ) {
-        let (origin, d0, plane) = (self.origin, self.d0, self.plane);
+    fn accumulate(&self, k: usize, chunk: &mut [[f64; 3]], (stencils, forces): Points<'_>) {
+        let (origin, d0, plane, slab) = (self.origin, self.d0, self.plane, self.slab);
         chunk.iter_mut().for_each(|f| *f = [0.0; 3]);
         let (z_lo, z_hi) = ((k * slab) as i64, ((k + 1) * slab) as i64);
         let first = k * slab * plane;
@@ -552,15 +549,8 @@ impl SlabCtx<'_> {
     /// [`SlabCtx::accumulate`] compiled for AVX (no FMA: the same bits).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    unsafe fn accumulate_avx(
-        &self,
-        k: usize,
-        slab: usize,
-        chunk: &mut [[f64; 3]],
-        stencils: &[(Stencil, f64, [f64; 3])],
-        forces: &[[f64; 3]],
-    ) {
-        self.accumulate(k, slab, chunk, stencils, forces)
+    unsafe fn accumulate_avx(&self, k: usize, chunk: &mut [[f64; 3]], points: Points<'_>) {
+        self.accumulate(k, chunk, points)
     }
 }
 
@@ -1346,6 +1336,7 @@ impl Window {
             origin: self.origin,
             d0,
             plane,
+            slab: SLAB,
             any_solid: self.any_solid,
         };
         let node = &self.node;
@@ -1358,12 +1349,12 @@ impl Window {
                 #[cfg(target_arch = "x86_64")]
                 if avx() {
                     // SAFETY: the instruction set was detected at run time.
-                    unsafe { slabs.accumulate_avx(k, SLAB, chunk, &stencils, forces) };
+                    unsafe { slabs.accumulate_avx(k, chunk, (&stencils, forces)) };
                 } else {
-                    slabs.accumulate(k, SLAB, chunk, &stencils, forces);
+                    slabs.accumulate(k, chunk, (&stencils, forces));
                 }
                 #[cfg(not(target_arch = "x86_64"))]
-                slabs.accumulate(k, SLAB, chunk, &stencils, forces);
+                slabs.accumulate(k, chunk, (&stencils, forces));
                 if let Some(sink) = &sink {
                     let d0 = d0.max(1);
                     let rows = chunk.len() / d0;
@@ -1848,14 +1839,15 @@ mod tests {
                 origin: w.origin,
                 d0,
                 plane: d0 * d1,
+                slab: 2,
                 any_solid: w.any_solid,
             };
             let (mut a, mut b) = (vec![[1.0; 3]; 2 * d0 * d1], vec![[2.0; 3]; 2 * d0 * d1]);
             let mut any = false;
             for k in 0..d2 / 2 {
-                ctx.accumulate(k, 2, &mut a, &w.stencils, &forces);
+                ctx.accumulate(k, &mut a, (&w.stencils, &forces));
                 // SAFETY: AVX was detected above.
-                unsafe { ctx.accumulate_avx(k, 2, &mut b, &w.stencils, &forces) };
+                unsafe { ctx.accumulate_avx(k, &mut b, (&w.stencils, &forces)) };
                 for (x, y) in a.iter().zip(&b) {
                     assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits), "slab {k}");
                     any |= x != &[0.0; 3];

@@ -739,11 +739,15 @@ impl Membrane {
                                 let xj = x[e.j as usize];
                                 let u = sub(xj, xi);
                                 let c = -s * th / l;
+                                // Both parts of a vertex's share in one update.
+                                let sl = -s * l;
+                                let [gi, gj, gk, gl] = hinge(x, e).theta_gradient(x, e);
                                 for d in 0..3 {
-                                    f[e.j as usize][d] += c * u[d];
-                                    f[e.i as usize][d] -= c * u[d];
+                                    f[e.i as usize][d] += sl * gi[d] - c * u[d];
+                                    f[e.j as usize][d] += sl * gj[d] + c * u[d];
+                                    f[e.k as usize][d] += sl * gk[d];
+                                    f[e.l as usize][d] += sl * gl[d];
                                 }
-                                hinge(x, e).add_theta_gradient(x, e, -s * l, f);
                             }
                             for face in faces {
                                 let t = (va[face[0] as usize]
@@ -871,9 +875,10 @@ struct Hinge {
 ///
 /// atan(t) = t P(t^2) for |t| <= tan(pi/8), P of degree 10: a Chebyshev fit of atan(sqrt(u))/sqrt(u)
 /// on 0 <= u <= tan^2(pi/8) (mpmath `chebyfit`, 50 digits; interpolation error 3.5e-17), whose
-/// evaluation in f64 is within 2.3e-16 (relative) of atan on a grid of 20 001 points. Horner with
-/// separate multiplies and adds: `f64::mul_add` without the `fma` target feature is a library
-/// call. Measured on 1920 angles: 36 -> 12 us. Test: `atan2_matches_the_library`.
+/// evaluation in f64 is within 2.3e-16 (relative) of atan on a grid of 20 001 points. Evaluated by
+/// Estrin's scheme (short dependency chains: the angles of consecutive edges overlap) with
+/// separate multiplies and adds (`f64::mul_add` without the `fma` target feature is a library
+/// call). Measured on 1920 angles: 36 -> 12 us. Test: `atan2_matches_the_library`.
 #[inline]
 pub(crate) fn atan2(y: f64, x: f64) -> f64 {
     const TAN_PI_8: f64 = 0.414_213_562_373_095_03;
@@ -893,11 +898,13 @@ pub(crate) fn atan2(y: f64, x: f64) -> f64 {
     if x > 0.0 && y.abs() <= TAN_PI_8 * x {
         let t = y / x;
         let u = t * t;
-        let mut p = P[10];
-        for &c in P[..10].iter().rev() {
-            p = p * u + c;
-        }
-        t * p
+        // Estrin's scheme: a dependency chain of six operations instead of Horner's twenty.
+        let (u2, pair) = (u * u, |k: usize| P[k] + P[k + 1] * u);
+        let u4 = u2 * u2;
+        let low = pair(0) + u2 * pair(2);
+        let mid = pair(4) + u2 * pair(6);
+        let high = pair(8) + u2 * P[10];
+        t * (low + u4 * (mid + u4 * high))
     } else {
         y.atan2(x)
     }
@@ -938,9 +945,9 @@ impl Hinge {
         )
     }
 
-    /// `f += s * dtheta/dx` for the four hinge vertices.
+    /// `dtheta/dx` at the hinge's vertices i, j, k, l.
     #[inline]
-    fn add_theta_gradient(&self, x: &[[f64; 3]], e: &Edge, s: f64, f: &mut [[f64; 3]]) {
+    fn theta_gradient(&self, x: &[[f64; 3]], e: &Edge) -> [Vec3; 4] {
         let xi = x[e.i as usize];
         let l2 = self.len * self.len;
         // dtheta/dx_k = -l n1/|n1|^2, dtheta/dx_l = -l n2/|n2|^2.
@@ -948,13 +955,19 @@ impl Hinge {
         let gl = -self.len / norm2(self.n2);
         let a1 = dot(sub(x[e.k as usize], xi), self.e) / l2;
         let a2 = dot(sub(x[e.l as usize], xi), self.e) / l2;
-        for d in 0..3 {
-            let dk = gk * self.n1[d];
-            let dl = gl * self.n2[d];
-            f[e.k as usize][d] += s * dk;
-            f[e.l as usize][d] += s * dl;
-            f[e.i as usize][d] -= s * ((1.0 - a1) * dk + (1.0 - a2) * dl);
-            f[e.j as usize][d] -= s * (a1 * dk + a2 * dl);
+        let dk = self.n1.map(|c| gk * c);
+        let dl = self.n2.map(|c| gl * c);
+        let di = std::array::from_fn(|d| -((1.0 - a1) * dk[d] + (1.0 - a2) * dl[d]));
+        let dj = std::array::from_fn(|d| -(a1 * dk[d] + a2 * dl[d]));
+        [di, dj, dk, dl]
+    }
+
+    /// `f += s * dtheta/dx` for the four hinge vertices.
+    #[inline]
+    fn add_theta_gradient(&self, x: &[[f64; 3]], e: &Edge, s: f64, f: &mut [[f64; 3]]) {
+        let g = self.theta_gradient(x, e);
+        for (v, g) in [e.i, e.j, e.k, e.l].into_iter().zip(g) {
+            axpy(&mut f[v as usize], s, g);
         }
     }
 }

@@ -949,12 +949,13 @@ impl Hinge {
     #[inline]
     fn theta_gradient(&self, x: &[[f64; 3]], e: &Edge) -> [Vec3; 4] {
         let xi = x[e.i as usize];
-        let l2 = self.len * self.len;
-        // dtheta/dx_k = -l n1/|n1|^2, dtheta/dx_l = -l n2/|n2|^2.
-        let gk = -self.len / norm2(self.n1);
-        let gl = -self.len / norm2(self.n2);
-        let a1 = dot(sub(x[e.k as usize], xi), self.e) / l2;
-        let a2 = dot(sub(x[e.l as usize], xi), self.e) / l2;
+        let inv_l2 = 1.0 / (self.len * self.len);
+        // dtheta/dx_k = -l n1/|n1|^2, dtheta/dx_l = -l n2/|n2|^2 (one division for both).
+        let (m1, m2) = (norm2(self.n1), norm2(self.n2));
+        let r = -self.len / (m1 * m2);
+        let (gk, gl) = (r * m2, r * m1);
+        let a1 = dot(sub(x[e.k as usize], xi), self.e) * inv_l2;
+        let a2 = dot(sub(x[e.l as usize], xi), self.e) * inv_l2;
         let dk = self.n1.map(|c| gk * c);
         let dl = self.n2.map(|c| gl * c);
         let di = std::array::from_fn(|d| -((1.0 - a1) * dk[d] + (1.0 - a2) * dl[d]));

@@ -682,9 +682,10 @@ impl Membrane {
                     half_force,
                     ..
                 } = ws;
-                // The edges and faces in two fixed halves, each pass's halves side by side
-                // (`rayon::join`): the term is the longest of the membrane's, and a fixed split
-                // gives the same sums whatever the number of threads.
+                // The angle pass over two fixed halves of the edges side by side (the second task
+                // also sums the vertex areas over all faces), the gradient pass over two fixed
+                // halves of the edges and faces (`rayon::join`): the term is the longest of the
+                // membrane's, and a fixed split gives the same sums whatever the thread count.
                 let (e0, e1) = self.edges.split_at(self.edges.len() / 2);
                 let (f0, f1) = self.faces.split_at(self.faces.len() / 2);
                 let angles = |edges: &[Edge], th: &mut [f64], ln: &mut [f64]| {
@@ -873,10 +874,11 @@ struct Hinge {
 /// about 0.15 rad on a 1280-face sphere) from a polynomial instead of the library's routine,
 /// which costs about a third of the Jülicher bending term (27 ns a call here).
 ///
-/// atan(t) = t P(t^2) for |t| <= tan(pi/8), P of degree 10: a Chebyshev fit of atan(sqrt(u))/sqrt(u)
-/// on 0 <= u <= tan^2(pi/8) (mpmath `chebyfit`, 50 digits; interpolation error 3.5e-17), whose
-/// evaluation in f64 is within 2.3e-16 (relative) of atan on a grid of 20 001 points. Evaluated by
-/// Estrin's scheme (short dependency chains: the angles of consecutive edges overlap) with
+/// atan(t) = t P(t^2) for |t| <= tan(pi/8), P of degree 10: a Chebyshev fit of
+/// atan(sqrt(u))/sqrt(u) on 0 <= u <= tan^2(pi/8) (mpmath `chebyfit`, 50 digits; interpolation
+/// error 3.5e-17), whose Horner evaluation in f64 is within 2.3e-16 (relative) of atan on a
+/// grid of 20 001 points. Evaluated by Estrin's scheme (short dependency chains: the angles of
+/// consecutive edges overlap) with
 /// separate multiplies and adds (`f64::mul_add` without the `fma` target feature is a library
 /// call). Measured on 1920 angles: 36 -> 12 us. Test: `atan2_matches_the_library`.
 #[inline]
@@ -895,10 +897,11 @@ pub(crate) fn atan2(y: f64, x: f64) -> f64 {
         -0.043_480_522_157_164_62,
         0.021_135_373_157_693_246,
     ];
-    if x > 0.0 && y.abs() <= TAN_PI_8 * x {
+    if x > 0.0 && x < f64::INFINITY && y.abs() <= TAN_PI_8 * x {
         let t = y / x;
         let u = t * t;
-        // Estrin's scheme: a dependency chain of six operations instead of Horner's twenty.
+        // Estrin's scheme: a dependency chain of about seven operations instead of Horner's
+        // twenty.
         let (u2, pair) = (u * u, |k: usize| P[k] + P[k + 1] * u);
         let u4 = u2 * u2;
         let low = pair(0) + u2 * pair(2);
@@ -1000,7 +1003,15 @@ mod tests {
         }
         assert!(worst[0] > 0.0, "the polynomial path was not taken");
         assert_eq!(worst[1], 0.0, "outside pi/8 the library's value");
-        for (y, x) in [(0.0, 1.0), (-0.0, 1.0), (1.0, f64::INFINITY), (0.0, -1.0)] {
+        let inf = f64::INFINITY;
+        for (y, x) in [
+            (0.0, 1.0),
+            (-0.0, 1.0),
+            (1.0, inf),
+            (0.0, -1.0),
+            (inf, inf),
+            (-inf, inf),
+        ] {
             assert_eq!(
                 atan2(y, x).to_bits(),
                 y.atan2(x).to_bits(),

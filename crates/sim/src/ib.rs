@@ -23,8 +23,8 @@
 //! clearing and the forced collision cost scale with the membrane, not the domain). The passes
 //! that touch lattice lines a few cells per row at a time (reading the step velocity, clearing
 //! the field) ask for them a few rows ahead: after a sweep they are cold, and such short pieces
-//! of rows give the hardware prefetcher nothing to follow. The result is independent of the thread count: every parallel loop
-//! computes independent per-item values.
+//! of rows give the hardware prefetcher nothing to follow. The result is independent of the
+//! thread count: every parallel loop computes independent per-item values.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -511,9 +511,10 @@ impl SlabCtx<'_> {
             // The x weights (renormalised) times the force, once per point: each tap of a row
             // is then wbc * fa, twelve contiguous values for a whole row of the 4-point stencil.
             let fa: [f64; 12] = std::array::from_fn(|j| (s.w[0][j / 3] * norm) * f[j % 3]);
-            let base = (s.base[0] - origin[0]) as usize
-                + d0 * (s.base[1] - origin[1]) as usize
-                + plane * z0 as usize;
+            // (Wrapping: a point whose stencil reaches below the window has z0 < 0; its planes
+            // outside the slab are skipped below, those inside come out right.)
+            let base = ((s.base[0] - origin[0]) as usize + d0 * (s.base[1] - origin[1]) as usize)
+                .wrapping_add(plane.wrapping_mul(z0 as usize));
             for c in 0..s.n {
                 let zc = z0 + c as i64;
                 if zc < z_lo || zc >= z_hi {
@@ -521,7 +522,7 @@ impl SlabCtx<'_> {
                 }
                 for b in 0..s.n {
                     let wbc = s.w[1][b] * s.w[2][c];
-                    let row = base + b * d0 + c * plane;
+                    let row = base.wrapping_add(b * d0 + c * plane);
                     let g = &mut chunk[row - first..row - first + s.n];
                     if self.any_solid {
                         for (a, g) in g.iter_mut().enumerate() {
@@ -594,8 +595,8 @@ impl<T: Real> RowSink<T> {
     /// carries it) and grows the lattice row's span over the nodes written.
     ///
     /// # Safety
-    /// The nodes must be nodes of the lattice the pointers belong to, and no other thread may
-    /// touch their row meanwhile.
+    /// No other thread may write the same lattice row meanwhile (its field entries or its
+    /// span). That the nodes lie in the lattice the pointers belong to is checked.
     #[inline]
     unsafe fn add_row(&self, nodes: &[u32], need: &[bool], force: &[[f64; 3]]) {
         let Some(row) = nodes
@@ -664,7 +665,7 @@ impl Window {
         // The stencils of the points, kept for `spread` and `interpolate` at the same points
         // (with the wall normalisation, filled in below once the cells are mapped).
         let mut stencils = std::mem::take(&mut self.stencils);
-        // (Serially: the fit runs beside the membrane forces, which keep the other thread.)
+        // (Serially: the fit runs beside the membrane forces, which keep the other threads busy.)
         stencils.clear();
         stencils.extend(points.iter().map(|p| (Stencil::new(kernel, *p), 1.0, *p)));
         let mut lo = [i64::MAX; 3];
@@ -723,8 +724,9 @@ impl Window {
     }
 
     /// Asks for the lines of `v` (SoA, components `stride` apart) that window row `r`'s covered
-    /// fluid cells use, into L2: a few cells of a row give the hardware prefetcher no stream
-    /// to follow, and the lines are cold after a sweep.
+    /// range spans, into L2 (one address per cache line of that range and its last cell; solid
+    /// cells' lines skipped): a few cells of a row give the hardware prefetcher no stream to
+    /// follow, and the lines are cold after a sweep.
     #[inline]
     fn prefetch_row<T>(&self, v: &[T], stride: usize, r: usize) {
         self.prefetch_row_raw(v.as_ptr(), v.len(), stride, r)
@@ -829,9 +831,9 @@ impl Window {
 
     /// Fills the window's velocities from the velocity the lattice's last collision used
     /// ([`Lattice::step_velocity`]): Guo's velocity, with the half-force correction of the field
-    /// that [`Window::add_to`] put there, at the time before the step. Valid when every
-    /// covered fluid cell lay in the last step's forced spans, which `add_to` guarantees (it
-    /// grows the span over every covered fluid cell). Solid cells get the wall velocity,
+    /// that [`Window::spread_to`] (or [`Window::add_to`]) put there, at the time before the
+    /// step. Valid when every covered fluid cell lay in the last step's forced spans, which
+    /// those guarantee (they grow the span over every covered fluid cell). Solid cells get the wall velocity,
     /// uncovered cells zero, as in [`Window::sample_velocity`]. Returns the largest speed over
     /// the cells (NaN if any velocity is NaN).
     ///
@@ -1267,7 +1269,8 @@ impl Window {
     /// [`Window::spread`] followed by [`Window::add_to`], fused: each z slab's rows are added to
     /// the lattice by the thread that summed them, while they are in its cache (same values as
     /// the two calls in turn). Where the window is wider than a periodic box (two window rows
-    /// on one lattice row) the rows are added serially after the spread.
+    /// on one lattice row), or was fitted against another geometry than the lattice's, the rows
+    /// are added serially after the spread.
     pub fn spread_to(
         &mut self,
         kernel: Kernel,
@@ -1283,11 +1286,8 @@ impl Window {
             l: &mut Lattice<T>,
         ) {
             let g = l.geometry();
-            let (py, pz) = g.periodic_yz();
-            let (nx, ny, nz) = (g.nx, g.ny, g.nz);
-            let stride = l.stride();
-            // Window rows map to distinct lattice rows unless the box wraps onto itself.
-            let wraps = (py && w.dims[1] > ny) || (pz && w.dims[2] > nz);
+            let (nx, stride) = (g.nx, l.stride());
+            let wraps = !w.rows_are_distinct(g);
             let (field, forced) = l.force_field_rows_mut();
             if !wraps {
                 let sink = RowSink::new(field, forced, nx, stride);
@@ -1301,6 +1301,14 @@ impl Window {
             Fluid::F64(l) => go(self, kernel, points, forces, l),
             Fluid::F32(l) => go(self, kernel, points, forces, l),
         }
+    }
+
+    /// Whether distinct window rows map to distinct rows of a lattice of geometry `g`: the map
+    /// was made for `g` and the box does not wrap onto itself across a periodic y or z.
+    fn rows_are_distinct(&self, g: &Geometry) -> bool {
+        let (py, pz) = g.periodic_yz();
+        let mapped_here = matches!(&self.map_key, Some((_, _, m)) if m == g);
+        mapped_here && !(py && self.dims[1] > g.ny) && !(pz && self.dims[2] > g.nz)
     }
 
     fn spread_slabs<T: Real>(
@@ -1373,7 +1381,8 @@ impl Window {
         self.stencils = stencils;
     }
 
-    /// Zeroes the lattice force field where [`Window::add_to`] put this window's forces (the
+    /// Zeroes the lattice force field where [`Window::spread_to`] or [`Window::add_to`] put this
+    /// window's forces (the
     /// field is zero everywhere else), and empties those rows' forced spans.
     pub fn clear_in(&self, fluid: &mut Fluid) {
         fn go<T: Real>(w: &Window, l: &mut Lattice<T>) {
@@ -1928,6 +1937,43 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn fused_spreading_of_a_window_fitted_elsewhere_is_serial() {
+        // A window mapped on a small periodic box (planes z and z + 4 hold the same nodes),
+        // spread onto a lattice of another size: the fused call must not add in parallel, and
+        // gives what spread + add_to give.
+        let small = GeometryConfig::plain(12, 12, 4, Duct::Periodic)
+            .resolve()
+            .unwrap();
+        let big = GeometryConfig::plain(12, 12, 8, Duct::Periodic)
+            .resolve()
+            .unwrap();
+        let small = Fluid::from_config(&small, &FluidConfig::default()).unwrap();
+        let fresh = || {
+            let mut f = Fluid::from_config(&big, &FluidConfig::default()).unwrap();
+            f.enable_force_field();
+            f
+        };
+        let mut s = 9;
+        let pts = cloud(&mut s, 60, 3.0, 5.0);
+        let forces = cloud(&mut s, 60, -1.0, 2.0);
+        let (mut a, mut b) = (fresh(), fresh());
+        let mut w = Window::default();
+        w.fit(Kernel::Peskin4, &pts, small.geometry(), small.solid_mask());
+        assert!(
+            w.dims[2] > 4,
+            "the window must wrap onto itself in the small box"
+        );
+        w.spread(Kernel::Peskin4, &pts, &forces);
+        w.add_to(&mut a);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        pool.install(|| w.spread_to(Kernel::Peskin4, &pts, &forces, &mut b));
+        assert_eq!(field_state(&mut a), field_state(&mut b));
     }
 
     #[test]

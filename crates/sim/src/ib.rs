@@ -562,21 +562,23 @@ fn avx() -> bool {
     std::arch::is_x86_feature_detected!("avx")
 }
 
-/// Where window rows go in the lattice: its force field and per-row forced spans.
-struct RowSink<T> {
+/// Where window rows go in the lattice: its force field and per-row forced spans (borrowed
+/// exclusively for `'a`).
+struct RowSink<'a, T> {
     field: *mut T,
     forced: *mut ForcedSpan,
     rows: usize,
     nx: usize,
     stride: usize,
+    _borrow: std::marker::PhantomData<(&'a mut [T], &'a mut [ForcedSpan])>,
 }
 
 // SAFETY: a sink is shared by tasks that write disjoint rows (see `Window::spread_to`).
-unsafe impl<T: Send> Send for RowSink<T> {}
-unsafe impl<T: Send> Sync for RowSink<T> {}
+unsafe impl<T: Send> Send for RowSink<'_, T> {}
+unsafe impl<T: Send> Sync for RowSink<'_, T> {}
 
-impl<T: Real> RowSink<T> {
-    fn new(field: &mut [T], forced: &mut [ForcedSpan], nx: usize, stride: usize) -> Self {
+impl<'a, T: Real> RowSink<'a, T> {
+    fn new(field: &'a mut [T], forced: &'a mut [ForcedSpan], nx: usize, stride: usize) -> Self {
         assert!(
             field.len() >= 3 * stride,
             "force field shorter than three components"
@@ -587,6 +589,7 @@ impl<T: Real> RowSink<T> {
             forced: forced.as_mut_ptr(),
             nx,
             stride,
+            _borrow: std::marker::PhantomData,
         }
     }
 
@@ -1316,7 +1319,7 @@ impl Window {
         kernel: Kernel,
         points: &[[f64; 3]],
         forces: &[[f64; 3]],
-        sink: Option<RowSink<T>>,
+        sink: Option<RowSink<'_, T>>,
     ) {
         const SLAB: usize = 2;
         let fresh = points.len() != self.stencils.len()

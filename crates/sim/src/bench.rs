@@ -44,6 +44,11 @@ pub struct Overhead {
     pub coupled_fluid_step: f64,
     /// Mean seconds per coupled step in each phase (see [`PhaseTimes`]).
     pub phases: PhaseTimes,
+    /// Mean seconds per step of the coupling outside the fluid sweep (the phases but the fluid).
+    pub coupling: f64,
+    /// `coupling / own_fluid_step`: the share of the coupling outside the sweep, the part of
+    /// the overhead that does not depend on how the two fluid steps compared happen to run.
+    pub coupling_share: f64,
     pub fluid_nodes: usize,
     pub vertices: usize,
     pub steps: u64,
@@ -135,6 +140,8 @@ pub fn coupled_overhead(
         own_overhead: best[2] / best[3] - 1.0,
         coupled_fluid_step: best[4],
         phases: sim.times.per_step(),
+        coupling: sim.times.coupling_per_step(),
+        coupling_share: sim.times.coupling_per_step() / best[3],
         fluid_nodes: bare.n_fluid(),
         vertices: sim.capsule.x.len(),
         steps: cycles as u64 * 2,

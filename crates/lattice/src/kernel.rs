@@ -131,26 +131,103 @@ impl<S: Simd> Consts<S> {
     }
 }
 
-/// Collides one register of nodes in place: `f[i]` holds the incoming deviations f_i - w_i and
-/// receives f_i* - w_i. `extra` is the per-node force density on top of the body force, when a
-/// force field is in use (`FIELD`). Returns the velocity u = (sum f c + F/2)/rho the collision
-/// used (callers that do not store it pay nothing: the function is inlined).
+/// Where the collision finds a register's 19 incoming populations and puts the outgoing ones.
+///
+/// The collision reads every population twice: once for the moments, once for the update of
+/// its pair. An array `[S; Q]` answers both from registers; a lattice register ([`Streams`])
+/// loads again from memory (a hit in L1) rather than holding 19 values across the moment pass,
+/// which does not fit in 16 vector registers and made the compiler spill most of them to the
+/// stack and back.
+pub trait Populations<S> {
+    /// Incoming population `i` (as a deviation f_i - w_i).
+    fn get(&self, i: usize) -> S;
+    /// Outgoing population `i`. Called once per direction, after every `get` of that direction's
+    /// pair (so a sink may write where the pair was read from).
+    fn set(&mut self, i: usize, v: S);
+}
+
+impl<S: Copy> Populations<S> for [S; Q] {
+    #[inline(always)]
+    fn get(&self, i: usize) -> S {
+        self[i]
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize, v: S) {
+        self[i] = v
+    }
+}
+
+/// A register of `n` consecutive nodes in the lattice's arrays: population i is read from
+/// `src[i] + x` and written to `dst[i] + x` (the first `n` lanes when `PARTIAL`).
+///
+/// The streaming pattern guarantees that the two slots a pair writes are the two it reads, so
+/// storing a pair never overwrites another pair's input.
+pub struct Streams<'a, S: Simd, const PARTIAL: bool> {
+    pub src: &'a [*mut S::Scalar; Q],
+    pub dst: &'a [*mut S::Scalar; Q],
+    pub x: usize,
+    pub n: usize,
+}
+
+impl<S: Simd, const PARTIAL: bool> Populations<S> for Streams<'_, S, PARTIAL> {
+    #[inline(always)]
+    fn get(&self, i: usize) -> S {
+        let p = self.src[i].wrapping_add(self.x);
+        // SAFETY: the constructor's caller vouches for the slots (see `lattice::block`).
+        unsafe {
+            if PARTIAL {
+                S::load_partial(p, self.n)
+            } else {
+                S::load(p)
+            }
+        }
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize, v: S) {
+        let p = self.dst[i].wrapping_add(self.x);
+        // SAFETY: as for `get`.
+        unsafe {
+            if PARTIAL {
+                v.store_partial(p, self.n)
+            } else {
+                v.store(p)
+            }
+        }
+    }
+}
+
+/// Collides one register of nodes: `f` gives the incoming deviations f_i - w_i and receives
+/// f_i* - w_i. `extra` is the per-node force density on top of the body force, when a force
+/// field is in use (`FIELD`). Returns the velocity u = (sum f c + F/2)/rho the collision used
+/// (callers that do not store it pay nothing: the function is inlined).
+///
+/// The density and momentum are summed over the pairs' sums and differences in balanced trees
+/// (a chain of 18 additions was the longest dependency of the kernel).
 #[inline(always)]
 pub fn collide<S: Simd, const FIELD: bool>(
-    f: &mut [S; Q],
+    f: &mut impl Populations<S>,
     extra: &[S; 3],
     k: &Consts<S>,
 ) -> [S; 3] {
-    let mut drho = f[0];
-    for fi in f.iter().skip(1) {
-        drho = drho + *fi;
-    }
-    let d = |i: usize| f[i] - f[i + PAIRS];
-    let (d1, d2, d3, d4, d5, d6, d7, d8, d9) =
-        (d(1), d(2), d(3), d(4), d(5), d(6), d(7), d(8), d(9));
-    let jx = d1 + d4 + d5 + d6 + d7;
-    let jy = d2 + d4 - d5 + d8 + d9;
-    let jz = d3 + d6 - d7 + d8 - d9;
+    // Moments: sums and differences of the nine pairs (each pair written out, so that every
+    // index is a constant).
+    let pair_moments = |i: usize| {
+        let (a, b) = (f.get(i), f.get(i + PAIRS));
+        (a + b, a - b)
+    };
+    let (s1, d1) = pair_moments(1);
+    let (s2, d2) = pair_moments(2);
+    let (s3, d3) = pair_moments(3);
+    let (s4, d4) = pair_moments(4);
+    let (s5, d5) = pair_moments(5);
+    let (s6, d6) = pair_moments(6);
+    let (s7, d7) = pair_moments(7);
+    let (s8, d8) = pair_moments(8);
+    let (s9, d9) = pair_moments(9);
+    let drho = ((s1 + s2) + (s3 + s4)) + ((s5 + s6) + (s7 + s8)) + (s9 + f.get(0));
+    let jx = (d1 + d4) + (d5 + (d6 + d7));
+    let jy = (d2 + d4) + ((d8 + d9) - d5);
+    let jz = (d3 + d6) + ((d8 - d7) - d9);
     let force = if FIELD {
         [
             k.body[0] + extra[0],
@@ -174,11 +251,12 @@ pub fn collide<S: Simd, const FIELD: bool>(
     let p = k.srp3.neg_mul_add(uf, k.omp * base);
     let r = k.r45 * rho;
     let q = k.q3 * rho;
-    f[0] = k.one_minus_omp.mul_add(f[0], k.w[0] * p);
+    let f0 = f.get(0);
+    f.set(0, k.one_minus_omp.mul_add(f0, k.w[0] * p));
     let g1 = (k.w[1] * p, k.w[1] * r, k.w[1] * q);
     let g2 = (k.w[2] * p, k.w[2] * r, k.w[2] * q);
-    // One velocity pair; written out nine times (by the macro) so that every index is a constant
-    // and the populations stay in registers.
+    // One velocity pair; written out nine times (by the macro) so that every index is a constant.
+    // The pair is read again here (from registers, or from L1 for a lattice register).
     macro_rules! pair {
         ($i:literal, $g:ident, $wi:literal, $cu:expr, $cf:expr) => {{
             let (wp, wr, wq) = $g;
@@ -189,14 +267,14 @@ pub fn collide<S: Simd, const FIELD: bool>(
             } else {
                 (k.cf9w[$i], k.cf3w[$i])
             };
-            let a = f[$i];
-            let b = f[$i + PAIRS];
+            let a = f.get($i);
+            let b = f.get($i + PAIRS);
             let even = k
                 .homp
                 .neg_mul_add(a + b, cu.mul_add(wr.mul_add(cu, cf9w), wp));
             let odd = k.homm.neg_mul_add(a - b, wq.mul_add(cu, cf3w));
-            f[$i] = a + even + odd;
-            f[$i + PAIRS] = b + even - odd;
+            f.set($i, a + even + odd);
+            f.set($i + PAIRS, b + even - odd);
         }};
     }
     let (ux, uy, uz) = (u[0], u[1], u[2]);

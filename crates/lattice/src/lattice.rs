@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use crate::d3q19::{opposite, C, Q, W};
 use crate::geometry::Geometry;
-use crate::kernel::{collide, Consts, Params};
+use crate::kernel::{collide, Consts, Params, Streams};
 use crate::real::Real;
 use crate::simd::Simd;
 
@@ -1220,18 +1220,12 @@ unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
     k: &Consts<S>,
 ) {
     let zero = S::splat(Default::default());
-    let mut v = [zero; Q];
-    for (i, vi) in v.iter_mut().enumerate() {
-        // A prefetch never faults, wherever it points.
-        #[cfg(target_arch = "x86_64")]
+    // A prefetch never faults, wherever it points.
+    #[cfg(target_arch = "x86_64")]
+    for p in src {
         std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-            src[i].wrapping_add(x + PF * S::LANES) as *const i8,
+            p.wrapping_add(x + PF * S::LANES) as *const i8,
         );
-        *vi = if PARTIAL {
-            S::load_partial(src[i].wrapping_add(x), n)
-        } else {
-            S::load(src[i].wrapping_add(x))
-        };
     }
     let mut extra = [zero; 3];
     if FIELD {
@@ -1244,7 +1238,8 @@ unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
             };
         }
     }
-    let u = collide::<S, FIELD>(&mut v, &extra, k);
+    let mut pops = Streams::<S, PARTIAL> { src, dst, x, n };
+    let u = collide::<S, FIELD>(&mut pops, &extra, k);
     if FIELD {
         // The velocity the collision used, for the immersed boundary (forced registers only).
         for (a, ua) in u.iter().enumerate() {
@@ -1254,13 +1249,6 @@ unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
             } else {
                 ua.store(p);
             }
-        }
-    }
-    for (i, vi) in v.iter().enumerate() {
-        if PARTIAL {
-            vi.store_partial(dst[i].wrapping_add(x), n);
-        } else {
-            vi.store(dst[i].wrapping_add(x));
         }
     }
 }

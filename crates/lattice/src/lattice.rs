@@ -1061,8 +1061,9 @@ impl<T: Real> Sweep<'_, T> {
     /// With the same look-ahead prefetch as an ordinary register and the crossing lanes stored
     /// to the other end as scalar stores (they were single-lane masked stores), these two
     /// registers no longer cost about five ordinary ones: odd steps f32 322-331 -> 365-418
-    /// MLUPS, f64 182 -> 202 (periodic 208 x 52 x 52). Plain (unmasked) access for the
-    /// directions that do not cross was measured equal in one process, so the masks stay.
+    /// MLUPS, f64 182 -> 202 (periodic 208 x 52 x 52). The directions that do not cross take
+    /// plain accesses when the register is whole: equal on Zen 1, but on Zen 3 a masked store
+    /// is slow, and the odd step went 143-145 -> 156 MLUPS (f32, one thread).
     #[inline(always)]
     unsafe fn block_wrap<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(
         &self,
@@ -1080,6 +1081,9 @@ impl<T: Real> Sweep<'_, T> {
         let len = self.len;
         let nx = self.nx as isize;
         let all = crate::simd::lanes_mask(n);
+        // A whole register whose lanes all stay in the row takes plain vector accesses: masked
+        // stores are slow on AMD cores (on Zen 3 they were a tenth of the odd step's time).
+        let full = crate::simd::lanes_mask(S::LANES);
         // Which end lanes of a register cross the boundary along a link with x-component cx,
         // and the mask of the lanes that do not.
         let masks = |cx: i32| -> (bool, bool, u32) {
@@ -1104,7 +1108,11 @@ impl<T: Real> Sweep<'_, T> {
             std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
                 p.wrapping_add(PF * S::LANES) as *const i8,
             );
-            let mut r = S::load_masked(p, m);
+            let mut r = if m == full {
+                S::load(p)
+            } else {
+                S::load_masked(p, m)
+            };
             if l {
                 r = r.insert(0, wrap_in[i]);
             }
@@ -1129,7 +1137,11 @@ impl<T: Real> Sweep<'_, T> {
             let p = dst[i].wrapping_add(x);
             if P == ODD {
                 let (l, h, m) = masks(C[i][0]);
-                vi.store_masked(p, m);
+                if m == full {
+                    vi.store(p);
+                } else {
+                    vi.store_masked(p, m);
+                }
                 if l {
                     *p.wrapping_offset(nx) = vi.lane(0);
                 }
@@ -1137,6 +1149,8 @@ impl<T: Real> Sweep<'_, T> {
                     // Lane n - 1 to p + n - 1 - nx.
                     *p.wrapping_offset(n as isize - 1 - nx) = vi.lane(n - 1);
                 }
+            } else if n == S::LANES {
+                vi.store(p);
             } else {
                 vi.store_partial(p, n);
             }

@@ -26,7 +26,7 @@
 //! (s^+- = 1 - omega^+-/2) so a pair costs about a dozen vector operations; `tests::matches_reference`
 //! checks the regrouping against the textbook form above.
 
-use crate::d3q19::{PAIRS, Q, W};
+use crate::d3q19::{opposite, PAIRS, Q, W};
 use crate::real::Real;
 use crate::simd::Simd;
 
@@ -161,10 +161,13 @@ impl<S: Copy> Populations<S> for [S; Q] {
 /// `src[i] + x` and written to `dst[i] + x` (the first `n` lanes when `PARTIAL`).
 ///
 /// The streaming pattern guarantees that the two slots a pair writes are the two it reads, so
-/// storing a pair never overwrites another pair's input.
+/// storing a pair never overwrites another pair's input. In the in-place (AA) pattern they are
+/// the same two slots crossed over, `dst[i] = src[opposite(i)]` (`in_place`): the store then
+/// uses the address the load used, and the kernel keeps half as many pointers.
 pub struct Streams<'a, S: Simd, const PARTIAL: bool> {
     pub src: &'a [*mut S::Scalar; Q],
     pub dst: &'a [*mut S::Scalar; Q],
+    pub in_place: bool,
     pub x: usize,
     pub n: usize,
 }
@@ -184,7 +187,12 @@ impl<S: Simd, const PARTIAL: bool> Populations<S> for Streams<'_, S, PARTIAL> {
     }
     #[inline(always)]
     fn set(&mut self, i: usize, v: S) {
-        let p = self.dst[i].wrapping_add(self.x);
+        let to = if self.in_place {
+            self.src[opposite(i)]
+        } else {
+            self.dst[i]
+        };
+        let p = to.wrapping_add(self.x);
         // SAFETY: as for `get`.
         unsafe {
             if PARTIAL {
@@ -211,19 +219,23 @@ pub fn collide<S: Simd, const FIELD: bool>(
 ) -> [S; 3] {
     // Moments: sums and differences of the nine pairs (each pair written out, so that every
     // index is a constant).
-    let pair_moments = |i: usize| {
-        let (a, b) = (f.get(i), f.get(i + PAIRS));
-        (a + b, a - b)
-    };
-    let (s1, d1) = pair_moments(1);
-    let (s2, d2) = pair_moments(2);
-    let (s3, d3) = pair_moments(3);
-    let (s4, d4) = pair_moments(4);
-    let (s5, d5) = pair_moments(5);
-    let (s6, d6) = pair_moments(6);
-    let (s7, d7) = pair_moments(7);
-    let (s8, d8) = pair_moments(8);
-    let (s9, d9) = pair_moments(9);
+    // (A macro, not a closure: a closure is not always inlined into the instruction-set
+    // specific caller, and then runs without that instruction set.)
+    macro_rules! pair_moments {
+        ($i:literal) => {{
+            let (a, b) = (f.get($i), f.get($i + PAIRS));
+            (a + b, a - b)
+        }};
+    }
+    let (s1, d1) = pair_moments!(1);
+    let (s2, d2) = pair_moments!(2);
+    let (s3, d3) = pair_moments!(3);
+    let (s4, d4) = pair_moments!(4);
+    let (s5, d5) = pair_moments!(5);
+    let (s6, d6) = pair_moments!(6);
+    let (s7, d7) = pair_moments!(7);
+    let (s8, d8) = pair_moments!(8);
+    let (s9, d9) = pair_moments!(9);
     let drho = ((s1 + s2) + (s3 + s4)) + ((s5 + s6) + (s7 + s8)) + (s9 + f.get(0));
     let jx = (d1 + d4) + (d5 + (d6 + d7));
     let jy = (d2 + d4) + ((d8 + d9) - d5);

@@ -1010,9 +1010,9 @@ impl<T: Real> Sweep<'_, T> {
         if head > 0 {
             unsafe {
                 if forced(x, head) {
-                    block::<S, true, true>(&src, &dst, force, vel, len, x, head, wide)
+                    block::<S, true, true>(&src, &dst, P != PULL, force, vel, len, x, head, wide)
                 } else {
-                    block::<S, false, true>(&src, &dst, force, vel, len, x, head, wide)
+                    block::<S, false, true>(&src, &dst, P != PULL, force, vel, len, x, head, wide)
                 }
             };
             x += head;
@@ -1020,9 +1020,29 @@ impl<T: Real> Sweep<'_, T> {
         while x + S::LANES <= stop {
             unsafe {
                 if forced(x, S::LANES) {
-                    block::<S, true, false>(&src, &dst, force, vel, len, x, S::LANES, wide)
+                    block::<S, true, false>(
+                        &src,
+                        &dst,
+                        P != PULL,
+                        force,
+                        vel,
+                        len,
+                        x,
+                        S::LANES,
+                        wide,
+                    )
                 } else {
-                    block::<S, false, false>(&src, &dst, force, vel, len, x, S::LANES, wide)
+                    block::<S, false, false>(
+                        &src,
+                        &dst,
+                        P != PULL,
+                        force,
+                        vel,
+                        len,
+                        x,
+                        S::LANES,
+                        wide,
+                    )
                 }
             };
             x += S::LANES;
@@ -1030,9 +1050,29 @@ impl<T: Real> Sweep<'_, T> {
         if x < stop {
             unsafe {
                 if forced(x, stop - x) {
-                    block::<S, true, true>(&src, &dst, force, vel, len, x, stop - x, wide)
+                    block::<S, true, true>(
+                        &src,
+                        &dst,
+                        P != PULL,
+                        force,
+                        vel,
+                        len,
+                        x,
+                        stop - x,
+                        wide,
+                    )
                 } else {
-                    block::<S, false, true>(&src, &dst, force, vel, len, x, stop - x, wide)
+                    block::<S, false, true>(
+                        &src,
+                        &dst,
+                        P != PULL,
+                        force,
+                        vel,
+                        len,
+                        x,
+                        stop - x,
+                        wide,
+                    )
                 }
             };
             x = stop;
@@ -1078,6 +1118,9 @@ impl<T: Real> Sweep<'_, T> {
         lo: bool,
         hi: bool,
     ) {
+        if P == ODD && n == S::LANES && !(lo && hi) {
+            return self.block_ends::<S, FIELD>(src, wrap_in, force, vel, x, k, lo);
+        }
         let len = self.len;
         let nx = self.nx as isize;
         let all = crate::simd::lanes_mask(n);
@@ -1157,6 +1200,100 @@ impl<T: Real> Sweep<'_, T> {
         }
     }
 
+    /// A whole row-end register on an odd step (`lo`: the first of the row, else the last; not
+    /// both), without masked accesses. A direction whose end lane crosses the periodic boundary
+    /// gets that lane from `wrap_in` (read from the far end) and sends it there as a scalar;
+    /// its other lanes are read and written with plain half-register accesses that touch only
+    /// their own slots (the first register's incoming lanes with a whole load one lane over,
+    /// which reads only this row's slots not yet written). Loads or stores reaching one lane
+    /// over into a neighbouring register's slots were slower than the masks (a load that
+    /// overlaps an earlier store in part waits for it). Against the masked path: odd steps
+    /// 152-155 -> 161-164 MLUPS (f32, one thread), 307-312 -> 337-341 (two threads).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn block_ends<S: Simd<Scalar = T>, const FIELD: bool>(
+        &self,
+        src: &[*mut T; Q],
+        wrap_in: &[T; Q],
+        force: *const T,
+        vel: *mut T,
+        x: usize,
+        k: &Consts<S>,
+        lo: bool,
+    ) {
+        struct Ends<'a, T> {
+            src: &'a [*mut T; Q],
+            wrap_in: &'a [T; Q],
+            x: usize,
+            nx: isize,
+            lo: bool,
+        }
+        impl<T: Real, S: Simd<Scalar = T>> crate::kernel::Populations<S> for Ends<'_, T> {
+            #[inline(always)]
+            fn get(&self, i: usize) -> S {
+                // Incoming i comes from x - c_i = x + c_o.
+                let cx = C[opposite(i)][0];
+                let p = self.src[i].wrapping_add(self.x);
+                // SAFETY: the slots one lane over are this row's (see `block_ends`).
+                unsafe {
+                    if self.lo && cx < 0 {
+                        S::load(p.wrapping_add(1)).shift_up(self.wrap_in[i])
+                    } else if !self.lo && cx > 0 {
+                        S::load_but_last(p, self.wrap_in[i])
+                    } else {
+                        S::load(p)
+                    }
+                }
+            }
+            #[inline(always)]
+            fn set(&mut self, i: usize, v: S) {
+                // Outgoing i goes to x + c_i, where the pair's partner was read from.
+                let cx = C[i][0];
+                let p = self.src[opposite(i)].wrapping_add(self.x);
+                let lanes = S::LANES as isize;
+                // SAFETY: as for `get`; the far-end slot is the one `wrap_in` was read from.
+                unsafe {
+                    if self.lo && cx < 0 {
+                        v.store_but_first(p);
+                        *p.wrapping_offset(self.nx) = v.lane(0);
+                    } else if !self.lo && cx > 0 {
+                        v.store_but_last(p);
+                        *p.wrapping_offset(lanes - 1 - self.nx) = v.lane(S::LANES - 1);
+                    } else {
+                        v.store(p)
+                    }
+                }
+            }
+        }
+        let len = self.len;
+        #[cfg(target_arch = "x86_64")]
+        for p in src {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                p.wrapping_add(x + PF * S::LANES) as *const i8,
+            );
+        }
+        let zero = S::splat(T::default());
+        let mut extra = [zero; 3];
+        if FIELD {
+            for (a, e) in extra.iter_mut().enumerate() {
+                *e = S::load(force.wrapping_add(a * len + x));
+            }
+        }
+        let mut pops = Ends {
+            src,
+            wrap_in,
+            x,
+            nx: self.nx as isize,
+            lo,
+        };
+        let u = collide::<S, FIELD>(&mut pops, &extra, k);
+        if FIELD {
+            for (a, ua) in u.iter().enumerate() {
+                ua.store(vel.wrapping_add(a * len + x));
+            }
+        }
+    }
+
     /// The scalar path for nodes next to a wall (odd or pull phase).
     #[inline(always)]
     unsafe fn edge_node(
@@ -1203,11 +1340,6 @@ impl<T: Real> Sweep<'_, T> {
     }
 }
 
-/// Loads, collides and stores the `n` (all `S::LANES` unless `PARTIAL`) consecutive nodes from
-/// x: population i comes from `src[i] + x` and goes to `dst[i] + x`.
-///
-/// # Safety
-/// The pointers plus x must address the run's slots (see `run_one`).
 /// Software prefetch distance of the kernel, in registers: every load of a register also asks
 /// for the same stream `PF` registers (256 bytes) ahead. Aligned streams get no help from the
 /// split lines of misaligned ones, and the hardware prefetcher alone left the even step at about
@@ -1222,10 +1354,17 @@ const PF: usize = 4;
 const WRAP_AHEAD: isize = 2;
 #[cfg(target_arch = "x86_64")]
 const HINT: i32 = std::arch::x86_64::_MM_HINT_ET0;
+/// Loads, collides and stores the `n` (all `S::LANES` unless `PARTIAL`) consecutive nodes from
+/// x: population i comes from `src[i] + x` and goes to `dst[i] + x` (to `src[opposite(i)] + x`,
+/// the same slot, when `in_place`).
+///
+/// # Safety
+/// The pointers plus x must address the run's slots (see `run_one`).
 #[inline(always)]
 unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
     src: &[*mut S::Scalar; Q],
     dst: &[*mut S::Scalar; Q],
+    in_place: bool,
     force: *const S::Scalar,
     vel: *mut S::Scalar,
     len: usize,
@@ -1252,7 +1391,13 @@ unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
             };
         }
     }
-    let mut pops = Streams::<S, PARTIAL> { src, dst, x, n };
+    let mut pops = Streams::<S, PARTIAL> {
+        src,
+        dst,
+        in_place,
+        x,
+        n,
+    };
     let u = collide::<S, FIELD>(&mut pops, &extra, k);
     if FIELD {
         // The velocity the collision used, for the immersed boundary (forced registers only).

@@ -53,6 +53,27 @@ pub trait Simd: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     fn insert(self, lane: usize, v: Self::Scalar) -> Self;
     /// Lane `i` (< `LANES`) as a scalar.
     fn lane(self, i: usize) -> Self::Scalar;
+    /// Lanes 1.. moved down one place, `v` in the last lane: `[x1, .., x(L-1), v]`.
+    fn shift_down(self, v: Self::Scalar) -> Self;
+    /// Lanes ..L-1 moved up one place, `v` in lane 0: `[v, x0, .., x(L-2)]`.
+    fn shift_up(self, v: Self::Scalar) -> Self;
+    /// `[p[0], .., p[L-2], v]`, reading only `p ..= p + L - 2` (two overlapping half-register
+    /// loads, so it never overlaps a recent store to `p - 1` or `p + L - 1` in part, which
+    /// would stall it until that store completes).
+    ///
+    /// # Safety
+    /// `p ..= p + L - 2` must be valid for reads, and the CPU must have the instruction set.
+    unsafe fn load_but_last(p: *const Self::Scalar, v: Self::Scalar) -> Self;
+    /// Stores lanes 1.. to `p + 1 ..= p + L - 1` and touches nothing else.
+    ///
+    /// # Safety
+    /// `p + 1 ..= p + L - 1` must be valid for writes, and the CPU must have the instruction set.
+    unsafe fn store_but_first(self, p: *mut Self::Scalar);
+    /// Stores lanes ..L-1 to `p ..= p + L - 2` and touches nothing else.
+    ///
+    /// # Safety
+    /// `p ..= p + L - 2` must be valid for writes, and the CPU must have the instruction set.
+    unsafe fn store_but_last(self, p: *mut Self::Scalar);
     fn splat(v: Self::Scalar) -> Self;
     fn div(self, o: Self) -> Self;
     /// self * b + c (fused where the instruction set has it).
@@ -102,6 +123,22 @@ macro_rules! scalar_simd {
             fn lane(self, _i: usize) -> $t {
                 self
             }
+            #[inline(always)]
+            fn shift_down(self, v: $t) -> Self {
+                v
+            }
+            #[inline(always)]
+            fn shift_up(self, v: $t) -> Self {
+                v
+            }
+            #[inline(always)]
+            unsafe fn load_but_last(_p: *const $t, v: $t) -> Self {
+                v
+            }
+            #[inline(always)]
+            unsafe fn store_but_first(self, _p: *mut $t) {}
+            #[inline(always)]
+            unsafe fn store_but_last(self, _p: *mut $t) {}
             #[inline(always)]
             fn splat(v: $t) -> Self {
                 v
@@ -198,10 +235,138 @@ mod x86 {
         )
     }
 
+    // Shifts by one lane with a scalar shifted in (see `Simd::shift_down`, `Simd::shift_up`).
+    #[inline(always)]
+    unsafe fn down512d(a: __m512d, v: f64) -> __m512d {
+        _mm512_castsi512_pd(_mm512_alignr_epi64::<1>(
+            _mm512_castpd_si512(_mm512_set1_pd(v)),
+            _mm512_castpd_si512(a),
+        ))
+    }
+    #[inline(always)]
+    unsafe fn up512d(a: __m512d, v: f64) -> __m512d {
+        _mm512_castsi512_pd(_mm512_alignr_epi64::<7>(
+            _mm512_castpd_si512(a),
+            _mm512_castpd_si512(_mm512_set1_pd(v)),
+        ))
+    }
+    #[inline(always)]
+    unsafe fn down512s(a: __m512, v: f32) -> __m512 {
+        _mm512_castsi512_ps(_mm512_alignr_epi32::<1>(
+            _mm512_castps_si512(_mm512_set1_ps(v)),
+            _mm512_castps_si512(a),
+        ))
+    }
+    #[inline(always)]
+    unsafe fn up512s(a: __m512, v: f32) -> __m512 {
+        _mm512_castsi512_ps(_mm512_alignr_epi32::<15>(
+            _mm512_castps_si512(a),
+            _mm512_castps_si512(_mm512_set1_ps(v)),
+        ))
+    }
+    #[inline(always)]
+    unsafe fn down256d(a: __m256d, v: f64) -> __m256d {
+        _mm256_blend_pd::<0b1000>(_mm256_permute4x64_pd::<0b11_11_10_01>(a), _mm256_set1_pd(v))
+    }
+    #[inline(always)]
+    unsafe fn up256d(a: __m256d, v: f64) -> __m256d {
+        _mm256_blend_pd::<0b0001>(_mm256_permute4x64_pd::<0b10_01_00_00>(a), _mm256_set1_pd(v))
+    }
+    #[inline(always)]
+    unsafe fn down256s(a: __m256, v: f32) -> __m256 {
+        let idx = _mm256_setr_epi32(1, 2, 3, 4, 5, 6, 7, 7);
+        _mm256_blend_ps::<0x80>(_mm256_permutevar8x32_ps(a, idx), _mm256_set1_ps(v))
+    }
+    #[inline(always)]
+    unsafe fn up256s(a: __m256, v: f32) -> __m256 {
+        let idx = _mm256_setr_epi32(0, 0, 1, 2, 3, 4, 5, 6);
+        _mm256_blend_ps::<0x01>(_mm256_permutevar8x32_ps(a, idx), _mm256_set1_ps(v))
+    }
+
+    // Partial-register accesses without masks (see `Simd::load_but_last` and the stores).
+    #[inline(always)]
+    unsafe fn lbl512d(p: *const f64, v: f64) -> __m512d {
+        let lo = _mm256_loadu_pd(p);
+        let hi = _mm256_loadu_pd(p.add(3));
+        let r = _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(lo), hi);
+        let idx = _mm512_setr_epi64(0, 1, 2, 3, 5, 6, 7, 7);
+        _mm512_mask_blend_pd(0x80, _mm512_permutexvar_pd(idx, r), _mm512_set1_pd(v))
+    }
+    #[inline(always)]
+    unsafe fn sbf512d(a: __m512d, p: *mut f64) {
+        _mm256_storeu_pd(p.add(4), _mm512_extractf64x4_pd::<1>(a));
+        _mm256_storeu_pd(p.add(1), _mm512_castpd512_pd256(down512d(a, 0.0)));
+    }
+    #[inline(always)]
+    unsafe fn sbl512d(a: __m512d, p: *mut f64) {
+        _mm256_storeu_pd(p, _mm512_castpd512_pd256(a));
+        _mm256_storeu_pd(p.add(3), _mm512_extractf64x4_pd::<1>(up512d(a, 0.0)));
+    }
+    #[inline(always)]
+    unsafe fn lbl512s(p: *const f32, v: f32) -> __m512 {
+        let lo = _mm256_loadu_ps(p);
+        let hi = _mm256_loadu_ps(p.add(7));
+        let r = _mm512_castpd_ps(_mm512_insertf64x4::<1>(
+            _mm512_castpd256_pd512(_mm256_castps_pd(lo)),
+            _mm256_castps_pd(hi),
+        ));
+        let idx = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11, 12, 13, 14, 15, 15);
+        _mm512_mask_blend_ps(0x8000, _mm512_permutexvar_ps(idx, r), _mm512_set1_ps(v))
+    }
+    #[inline(always)]
+    unsafe fn hi512s(a: __m512) -> __m256 {
+        _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(a)))
+    }
+    #[inline(always)]
+    unsafe fn sbf512s(a: __m512, p: *mut f32) {
+        _mm256_storeu_ps(p.add(8), hi512s(a));
+        _mm256_storeu_ps(p.add(1), _mm512_castps512_ps256(down512s(a, 0.0)));
+    }
+    #[inline(always)]
+    unsafe fn sbl512s(a: __m512, p: *mut f32) {
+        _mm256_storeu_ps(p, _mm512_castps512_ps256(a));
+        _mm256_storeu_ps(p.add(7), hi512s(up512s(a, 0.0)));
+    }
+    #[inline(always)]
+    unsafe fn lbl256d(p: *const f64, v: f64) -> __m256d {
+        let lo = _mm_loadu_pd(p);
+        let hi = _mm_loadl_pd(_mm_set1_pd(v), p.add(2));
+        _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(lo), hi)
+    }
+    #[inline(always)]
+    unsafe fn sbf256d(a: __m256d, p: *mut f64) {
+        _mm_storeu_pd(p.add(2), _mm256_extractf128_pd::<1>(a));
+        _mm_storeh_pd(p.add(1), _mm256_castpd256_pd128(a));
+    }
+    #[inline(always)]
+    unsafe fn sbl256d(a: __m256d, p: *mut f64) {
+        _mm_storeu_pd(p, _mm256_castpd256_pd128(a));
+        _mm_storel_pd(p.add(2), _mm256_extractf128_pd::<1>(a));
+    }
+    #[inline(always)]
+    unsafe fn lbl256s(p: *const f32, v: f32) -> __m256 {
+        let lo = _mm_loadu_ps(p);
+        let hi = _mm_loadu_ps(p.add(3));
+        let r = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi);
+        let idx = _mm256_setr_epi32(0, 1, 2, 3, 5, 6, 7, 7);
+        _mm256_blend_ps::<0x80>(_mm256_permutevar8x32_ps(r, idx), _mm256_set1_ps(v))
+    }
+    #[inline(always)]
+    unsafe fn sbf256s(a: __m256, p: *mut f32) {
+        _mm_storeu_ps(p.add(4), _mm256_extractf128_ps::<1>(a));
+        _mm_storeu_ps(p.add(1), _mm256_castps256_ps128(down256s(a, 0.0)));
+    }
+    #[inline(always)]
+    unsafe fn sbl256s(a: __m256, p: *mut f32) {
+        _mm_storeu_ps(p, _mm256_castps256_ps128(a));
+        _mm_storeu_ps(p.add(3), _mm256_extractf128_ps::<1>(up256s(a, 0.0)));
+    }
+
     macro_rules! vector {
         ($name:ident, $reg:ty, $t:ty, $lanes:expr, $load:ident, $store:ident, $set1:ident,
          $add:ident, $sub:ident, $mul:ident, $div:ident, $fmadd:ident, $fnmadd:ident,
-         $mload:ident, $mstore:ident, $insert:ident) => {
+         $mload:ident, $mstore:ident, $insert:ident, $down:ident, $up:ident,
+         $lbl:ident, $sbf:ident, $sbl:ident) => {
             #[derive(Clone, Copy)]
             pub struct $name(pub $reg);
 
@@ -259,6 +424,26 @@ mod x86 {
                     all[i]
                 }
                 #[inline(always)]
+                fn shift_down(self, v: $t) -> Self {
+                    unsafe { $name($down(self.0, v)) }
+                }
+                #[inline(always)]
+                fn shift_up(self, v: $t) -> Self {
+                    unsafe { $name($up(self.0, v)) }
+                }
+                #[inline(always)]
+                unsafe fn load_but_last(p: *const $t, v: $t) -> Self {
+                    $name($lbl(p, v))
+                }
+                #[inline(always)]
+                unsafe fn store_but_first(self, p: *mut $t) {
+                    $sbf(self.0, p)
+                }
+                #[inline(always)]
+                unsafe fn store_but_last(self, p: *mut $t) {
+                    $sbl(self.0, p)
+                }
+                #[inline(always)]
                 fn splat(v: $t) -> Self {
                     unsafe { $name($set1(v)) }
                 }
@@ -294,7 +479,12 @@ mod x86 {
         _mm512_fnmadd_pd,
         ml512d,
         ms512d,
-        in512d
+        in512d,
+        down512d,
+        up512d,
+        lbl512d,
+        sbf512d,
+        sbl512d
     );
     vector!(
         F32x16,
@@ -312,7 +502,12 @@ mod x86 {
         _mm512_fnmadd_ps,
         ml512s,
         ms512s,
-        in512s
+        in512s,
+        down512s,
+        up512s,
+        lbl512s,
+        sbf512s,
+        sbl512s
     );
     vector!(
         F64x4,
@@ -330,7 +525,12 @@ mod x86 {
         _mm256_fnmadd_pd,
         ml256d,
         ms256d,
-        in256d
+        in256d,
+        down256d,
+        up256d,
+        lbl256d,
+        sbf256d,
+        sbl256d
     );
     vector!(
         F32x8,
@@ -348,8 +548,90 @@ mod x86 {
         _mm256_fnmadd_ps,
         ml256s,
         ms256s,
-        in256s
+        in256s,
+        down256s,
+        up256s,
+        lbl256s,
+        sbf256s,
+        sbl256s
     );
 }
 #[cfg(target_arch = "x86_64")]
 pub use x86::{F32x16, F32x8, F64x4, F64x8};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The one-lane shifts and partial accesses on every register type this CPU has.
+    #[inline(always)]
+    fn shifts<S: Simd>() {
+        let vals: Vec<S::Scalar> = (0..S::LANES)
+            .map(|i| S::Scalar::from_f64(i as f64 + 1.0))
+            .collect();
+        // SAFETY: `vals` holds one register; callers check the instruction set.
+        let a = unsafe { S::load(vals.as_ptr()) };
+        let v = S::Scalar::from_f64(-7.0);
+        let (down, up) = (a.shift_down(v), a.shift_up(v));
+        for i in 0..S::LANES {
+            let d = if i + 1 < S::LANES { vals[i + 1] } else { v };
+            let u = if i > 0 { vals[i - 1] } else { v };
+            assert_eq!(down.lane(i), d, "shift_down lane {i} of {}", S::LANES);
+            assert_eq!(up.lane(i), u, "shift_up lane {i} of {}", S::LANES);
+        }
+        // The partial accesses touch exactly their lanes: a guard value on each side stays.
+        let n = S::LANES;
+        let guard = S::Scalar::from_f64(99.0);
+        let mut buf = vec![guard; n + 2];
+        buf[1..=n].copy_from_slice(&vals);
+        // SAFETY: every access below stays inside `buf`.
+        let l = unsafe { S::load_but_last(buf.as_ptr().add(1), v) };
+        for i in 0..n {
+            let want = if i + 1 < n { vals[i] } else { v };
+            assert_eq!(l.lane(i), want, "load_but_last lane {i} of {n}");
+        }
+        let mut out = vec![guard; n + 2];
+        unsafe { a.store_but_first(out.as_mut_ptr()) };
+        for (j, &o) in out.iter().enumerate() {
+            let want = if (1..n).contains(&j) { vals[j] } else { guard };
+            assert_eq!(o, want, "store_but_first slot {j} of {n}");
+        }
+        let mut out = vec![guard; n + 2];
+        unsafe { a.store_but_last(out.as_mut_ptr().add(1)) };
+        for (j, &o) in out.iter().enumerate() {
+            let want = if (1..n).contains(&j) {
+                vals[j - 1]
+            } else {
+                guard
+            };
+            assert_eq!(o, want, "store_but_last slot {j} of {n}");
+        }
+    }
+
+    #[test]
+    fn one_lane_shifts() {
+        shifts::<f64>();
+        shifts::<f32>();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if is_x86_feature_detected!("avx2") {
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn avx2() {
+                    shifts::<F64x4>();
+                    shifts::<F32x8>();
+                }
+                // SAFETY: detected above.
+                unsafe { avx2() };
+            }
+            if is_x86_feature_detected!("avx512f") {
+                #[target_feature(enable = "avx512f,avx2,fma")]
+                unsafe fn avx512() {
+                    shifts::<F64x8>();
+                    shifts::<F32x16>();
+                }
+                // SAFETY: detected above.
+                unsafe { avx512() };
+            }
+        }
+    }
+}

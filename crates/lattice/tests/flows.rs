@@ -373,16 +373,19 @@ fn sparse_force_field_is_cleared_and_local() {
 /// A shear wave along x (u_z = U sin(2 pi x / N)) must decay exactly as the same wave along z
 /// (u_x = U sin(2 pi z / N)): the lattice is symmetric under exchanging the axes, so any
 /// difference is a fault in the periodic x wrap, which the kernel does inside its vector
-/// registers (N = 61 is odd, so the row ends fall at every lane position across steps).
+/// registers. N = 61 is odd, so the row ends fall at every lane position across steps (the
+/// masked row-end path); N = 64 puts whole registers at both ends of every row (the unmasked
+/// one). In f64 the two agree to round-off; in f32 the exchanged axes sum the populations in
+/// another order, so they agree to f32 round-off (a lost or misplaced lane would show at the
+/// wave's amplitude, 1e-2).
 #[test]
 fn x_wrap_matches_z_wrap() {
-    let n = 61;
-    let run = |along_x: bool, pattern: Pattern| -> Vec<f64> {
+    fn run<T: Real>(n: usize, along_x: bool, pattern: Pattern) -> Vec<f64> {
         let (nx, nz) = if along_x { (n, 3) } else { (3, n) };
         let geom = GeometryConfig::plain(nx, 3, nz, Duct::Periodic)
             .resolve()
             .unwrap();
-        let mut lat = Lattice::<f64>::new(&geom, 0.8, TRT, [0.0; 3], pattern);
+        let mut lat = Lattice::<T>::new(&geom, 0.8, TRT, [0.0; 3], pattern);
         let k = 2.0 * PI / n as f64;
         lat.initialise(|x, _, z| {
             if along_x {
@@ -409,18 +412,27 @@ fn x_wrap_matches_z_wrap() {
                 [rho, along]
             })
             .collect()
-    };
-    for pattern in [Pattern::Aa, Pattern::Ab] {
-        let (a, b) = (run(true, pattern), run(false, pattern));
-        let diff = a
-            .iter()
-            .zip(&b)
-            .map(|(p, q)| (p - q).abs())
-            .fold(0.0, f64::max);
-        eprintln!("x wrap vs z wrap ({pattern:?}): max difference {diff:.1e}");
-        assert!(diff < 1e-13, "{pattern:?}: {diff}");
-        assert!(a.iter().all(|v| v.is_finite()));
     }
+    fn check<T: Real>(tol: f64) {
+        for n in [61, 64] {
+            for pattern in [Pattern::Aa, Pattern::Ab] {
+                let (a, b) = (run::<T>(n, true, pattern), run::<T>(n, false, pattern));
+                let diff = a
+                    .iter()
+                    .zip(&b)
+                    .map(|(p, q)| (p - q).abs())
+                    .fold(0.0, f64::max);
+                let name = std::any::type_name::<T>();
+                eprintln!(
+                    "x wrap vs z wrap ({name}, N = {n}, {pattern:?}): max difference {diff:.1e}"
+                );
+                assert!(diff < tol, "{name}, N = {n}, {pattern:?}: {diff}");
+                assert!(a.iter().all(|v| v.is_finite()));
+            }
+        }
+    }
+    check::<f64>(1e-13);
+    check::<f32>(1e-7);
 }
 
 /// The 61 x 16 x 16 constriction of the forced-path tests (neck radius 3.5, length 14).

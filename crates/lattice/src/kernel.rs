@@ -204,23 +204,23 @@ impl<S: Simd, const PARTIAL: bool> Populations<S> for Streams<'_, S, PARTIAL> {
     }
 }
 
-/// Collides one register of nodes: `f` gives the incoming deviations f_i - w_i and receives
-/// f_i* - w_i. `extra` is the per-node force density on top of the body force, when a force
-/// field is in use (`FIELD`). Returns the velocity u = (sum f c + F/2)/rho the collision used
-/// (callers that do not store it pay nothing: the function is inlined).
-///
-/// The density and momentum are summed over the pairs' sums and differences in balanced trees
-/// (a chain of 18 additions was the longest dependency of the kernel).
+/// The density deviation `sum f`, the density, its inverse and the momentum `sum f c` (no
+/// force) of a register.
+#[derive(Clone, Copy)]
+pub struct Moments<S> {
+    pub drho: S,
+    pub rho: S,
+    pub inv: S,
+    pub j: [S; 3],
+}
+
+/// The moments of a register of nodes, summed over the pairs' sums and differences in balanced
+/// trees (a chain of 18 additions was the longest dependency of the kernel).
 #[inline(always)]
-pub fn collide<S: Simd, const FIELD: bool>(
-    f: &mut impl Populations<S>,
-    extra: &[S; 3],
-    k: &Consts<S>,
-) -> [S; 3] {
-    // Moments: sums and differences of the nine pairs (each pair written out, so that every
-    // index is a constant).
-    // (A macro, not a closure: a closure is not always inlined into the instruction-set
-    // specific caller, and then runs without that instruction set.)
+pub fn moments<S: Simd>(f: &impl Populations<S>, k: &Consts<S>) -> Moments<S> {
+    // Each pair written out, so that every index is a constant. (A macro, not a closure: a
+    // closure is not always inlined into the instruction-set specific caller, and then runs
+    // without that instruction set.)
     macro_rules! pair_moments {
         ($i:literal) => {{
             let (a, b) = (f.get($i), f.get($i + PAIRS));
@@ -237,9 +237,44 @@ pub fn collide<S: Simd, const FIELD: bool>(
     let (s8, d8) = pair_moments!(8);
     let (s9, d9) = pair_moments!(9);
     let drho = ((s1 + s2) + (s3 + s4)) + ((s5 + s6) + (s7 + s8)) + (s9 + f.get(0));
-    let jx = (d1 + d4) + (d5 + (d6 + d7));
-    let jy = (d2 + d4) + ((d8 + d9) - d5);
-    let jz = (d3 + d6) + ((d8 - d7) - d9);
+    let rho = k.one + drho;
+    Moments {
+        drho,
+        rho,
+        inv: k.one.div(rho),
+        j: [
+            (d1 + d4) + (d5 + (d6 + d7)),
+            (d2 + d4) + ((d8 + d9) - d5),
+            (d3 + d6) + ((d8 - d7) - d9),
+        ],
+    }
+}
+
+/// Collides one register of nodes: `f` gives the incoming deviations f_i - w_i and receives
+/// f_i* - w_i. `extra` is the per-node force density on top of the body force, when a force
+/// field is in use (`FIELD`). Returns the velocity u = (sum f c + F/2)/rho the collision used
+/// (callers that do not store it pay nothing: the function is inlined).
+#[inline(always)]
+pub fn collide<S: Simd, const FIELD: bool>(
+    f: &mut impl Populations<S>,
+    extra: &[S; 3],
+    k: &Consts<S>,
+) -> [S; 3] {
+    let m = moments(f, k);
+    relax::<S, FIELD>(f, m, extra, k)
+}
+
+/// The collision given the register's moments (taken by [`moments`] from the same `f`): see
+/// [`collide`]. Split so that a sweep can take the next register's moments (its loads and the
+/// division) before it relaxes the current one, which gives the core independent work.
+#[inline(always)]
+pub fn relax<S: Simd, const FIELD: bool>(
+    f: &mut impl Populations<S>,
+    m: Moments<S>,
+    extra: &[S; 3],
+    k: &Consts<S>,
+) -> [S; 3] {
+    let (drho, rho, inv, [jx, jy, jz]) = (m.drho, m.rho, m.inv, m.j);
     let force = if FIELD {
         [
             k.body[0] + extra[0],
@@ -249,8 +284,6 @@ pub fn collide<S: Simd, const FIELD: bool>(
     } else {
         k.body
     };
-    let rho = k.one + drho;
-    let inv = k.one.div(rho);
     let u = [
         k.half.mul_add(force[0], jx) * inv,
         k.half.mul_add(force[1], jy) * inv,

@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use crate::d3q19::{opposite, C, Q, W};
 use crate::geometry::Geometry;
-use crate::kernel::{collide, Consts, Params, Streams};
+use crate::kernel::{collide, moments, relax, Consts, Moments, Params, Streams};
 use crate::real::Real;
 use crate::simd::Simd;
 
@@ -1017,35 +1017,39 @@ impl<T: Real> Sweep<'_, T> {
             };
             x += head;
         }
-        while x + S::LANES <= stop {
-            unsafe {
-                if forced(x, S::LANES) {
-                    block::<S, true, false>(
-                        &src,
-                        &dst,
-                        P != PULL,
-                        force,
-                        vel,
-                        len,
-                        x,
-                        S::LANES,
-                        wide,
-                    )
-                } else {
-                    block::<S, false, false>(
-                        &src,
-                        &dst,
-                        P != PULL,
-                        force,
-                        vel,
-                        len,
-                        x,
-                        S::LANES,
-                        wide,
-                    )
-                }
+        // Whole registers, software-pipelined: the next register's moments (its loads, sums
+        // and the division) are taken before the current one is relaxed and stored, so the
+        // core has the next register's independent work while it finishes the current one.
+        if x + S::LANES <= stop {
+            let at = |x: usize| Streams::<S, false> {
+                src: &src,
+                dst: &dst,
+                in_place: P != PULL,
+                x,
+                n: S::LANES,
             };
-            x += S::LANES;
+            let mut m = unsafe { whole_moments(&at(x), wide) };
+            loop {
+                let next = x + S::LANES;
+                let more = next + S::LANES <= stop;
+                let m_next = if more {
+                    unsafe { whole_moments(&at(next), wide) }
+                } else {
+                    m
+                };
+                unsafe {
+                    if forced(x, S::LANES) {
+                        whole_relax::<S, true>(&mut at(x), m, force, vel, len, wide)
+                    } else {
+                        whole_relax::<S, false>(&mut at(x), m, force, vel, len, wide)
+                    }
+                };
+                x = next;
+                m = m_next;
+                if !more {
+                    break;
+                }
+            }
         }
         if x < stop {
             unsafe {
@@ -1408,6 +1412,50 @@ unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
             } else {
                 ua.store(p);
             }
+        }
+    }
+}
+
+/// The moments of a whole register for the pipelined sweep (see `run_one`), with its prefetch.
+///
+/// # Safety
+/// As for `block`.
+#[inline(always)]
+unsafe fn whole_moments<S: Simd>(r: &Streams<'_, S, false>, k: &Consts<S>) -> Moments<S> {
+    #[cfg(target_arch = "x86_64")]
+    for p in r.src {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            p.wrapping_add(r.x + PF * S::LANES) as *const i8,
+        );
+    }
+    moments(r, k)
+}
+
+/// Relaxes and stores a whole register whose moments `m` were taken before (see `run_one`).
+///
+/// # Safety
+/// As for `block`.
+#[inline(always)]
+unsafe fn whole_relax<S: Simd, const FIELD: bool>(
+    r: &mut Streams<'_, S, false>,
+    m: Moments<S>,
+    force: *const S::Scalar,
+    vel: *mut S::Scalar,
+    len: usize,
+    k: &Consts<S>,
+) {
+    let x = r.x;
+    let zero = S::splat(Default::default());
+    let mut extra = [zero; 3];
+    if FIELD {
+        for (a, e) in extra.iter_mut().enumerate() {
+            *e = S::load(force.wrapping_add(a * len + x));
+        }
+    }
+    let u = relax::<S, FIELD>(r, m, &extra, k);
+    if FIELD {
+        for (a, ua) in u.iter().enumerate() {
+            ua.store(vel.wrapping_add(a * len + x));
         }
     }
 }

@@ -191,7 +191,15 @@ impl<T: Real> Lattice<T> {
     ) -> Self {
         let (nx, ny, nz) = (geom.nx, geom.ny, geom.nz);
         let len = nx * ny * nz;
-        let stride = len.div_ceil(16) * 16;
+        // Arrays 16 values (one or two cache lines) aligned, and an odd number of such units
+        // apart: then the 19 arrays start at 19 different offsets within a 4 KiB page, so the
+        // same node's 19 slots fall in different L1 sets. With an even number (208 x 52 x 52
+        // gives one) ten f64 arrays shared a set of 8 ways and evicted each other within a
+        // step: f64 even steps 75 -> 117 MLUPS on one thread, 144-148 -> 172-182 on two (Zen 3).
+        let stride = {
+            let units = len.div_ceil(16);
+            (units + 1 - units % 2) * 16
+        };
         let solid = geom.voxelise();
         let mut runs = Vec::new();
         let mut inner = Vec::new();

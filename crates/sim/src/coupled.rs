@@ -759,7 +759,10 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), Sim
                 .map(|c| f64::from_le_bytes(c.try_into().expect("8")))
                 .collect();
             if v.len() != l.raw().len() {
-                return Err(bad_checkpoint(&path, "population count"));
+                return Err(bad_checkpoint(
+                    &path,
+                    "population count (written with another lattice layout, e.g. by another squeeze version)",
+                ));
             }
             l.restore(&v, header.time);
         }
@@ -769,7 +772,10 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), Sim
                 .map(|c| f32::from_le_bytes(c.try_into().expect("4")))
                 .collect();
             if v.len() != l.raw().len() {
-                return Err(bad_checkpoint(&path, "population count"));
+                return Err(bad_checkpoint(
+                    &path,
+                    "population count (written with another lattice layout, e.g. by another squeeze version)",
+                ));
             }
             l.restore(&v, header.time);
         }

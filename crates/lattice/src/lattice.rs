@@ -1018,9 +1018,9 @@ impl<T: Real> Sweep<'_, T> {
         if head > 0 {
             unsafe {
                 if forced(x, head) {
-                    block::<S, true, true>(&src, &dst, P != PULL, force, vel, len, x, head, wide)
+                    block::<S, true>(&src, &dst, P != PULL, force, vel, len, x, head, wide)
                 } else {
-                    block::<S, false, true>(&src, &dst, P != PULL, force, vel, len, x, head, wide)
+                    block::<S, false>(&src, &dst, P != PULL, force, vel, len, x, head, wide)
                 }
             };
             x += head;
@@ -1062,29 +1062,9 @@ impl<T: Real> Sweep<'_, T> {
         if x < stop {
             unsafe {
                 if forced(x, stop - x) {
-                    block::<S, true, true>(
-                        &src,
-                        &dst,
-                        P != PULL,
-                        force,
-                        vel,
-                        len,
-                        x,
-                        stop - x,
-                        wide,
-                    )
+                    block::<S, true>(&src, &dst, P != PULL, force, vel, len, x, stop - x, wide)
                 } else {
-                    block::<S, false, true>(
-                        &src,
-                        &dst,
-                        P != PULL,
-                        force,
-                        vel,
-                        len,
-                        x,
-                        stop - x,
-                        wide,
-                    )
+                    block::<S, false>(&src, &dst, P != PULL, force, vel, len, x, stop - x, wide)
                 }
             };
             x = stop;
@@ -1366,14 +1346,15 @@ const PF: usize = 4;
 const WRAP_AHEAD: isize = 2;
 #[cfg(target_arch = "x86_64")]
 const HINT: i32 = std::arch::x86_64::_MM_HINT_ET0;
-/// Loads, collides and stores the `n` (all `S::LANES` unless `PARTIAL`) consecutive nodes from
-/// x: population i comes from `src[i] + x` and goes to `dst[i] + x` (to `src[opposite(i)] + x`,
-/// the same slot, when `in_place`).
+/// Loads, collides and stores the `n` (1 <= n <= `S::LANES`) consecutive nodes from x with
+/// masked accesses (a register at the start or end of a run; whole registers go through
+/// `whole_moments` and `whole_relax`): population i comes from `src[i] + x` and goes to
+/// `dst[i] + x` (to `src[opposite(i)] + x`, the same slot, when `in_place`).
 ///
 /// # Safety
 /// The pointers plus x must address the run's slots (see `run_one`).
 #[inline(always)]
-unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
+unsafe fn block<S: Simd, const FIELD: bool>(
     src: &[*mut S::Scalar; Q],
     dst: &[*mut S::Scalar; Q],
     in_place: bool,
@@ -1396,14 +1377,10 @@ unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
     if FIELD {
         for (a, e) in extra.iter_mut().enumerate() {
             let p = force.wrapping_add(a * len + x);
-            *e = if PARTIAL {
-                S::load_partial(p, n)
-            } else {
-                S::load(p)
-            };
+            *e = S::load_partial(p, n);
         }
     }
-    let mut pops = Streams::<S, PARTIAL> {
+    let mut pops = Streams::<S, true> {
         src,
         dst,
         in_place,
@@ -1415,11 +1392,7 @@ unsafe fn block<S: Simd, const FIELD: bool, const PARTIAL: bool>(
         // The velocity the collision used, for the immersed boundary (forced registers only).
         for (a, ua) in u.iter().enumerate() {
             let p = vel.wrapping_add(a * len + x);
-            if PARTIAL {
-                ua.store_partial(p, n);
-            } else {
-                ua.store(p);
-            }
+            ua.store_partial(p, n);
         }
     }
 }

@@ -163,7 +163,7 @@ impl<S: Copy> Populations<S> for [S; Q] {
 /// The streaming pattern guarantees that the two slots a pair writes are the two it reads, so
 /// storing a pair never overwrites another pair's input. In the in-place (AA) pattern they are
 /// the same two slots crossed over, `dst[i] = src[opposite(i)]` (`in_place`): the store then
-/// uses the address the load used, and the kernel keeps half as many pointers.
+/// uses the address the load used (one pointer per direction, not two).
 pub struct Streams<'a, S: Simd, const PARTIAL: bool> {
     pub src: &'a [*mut S::Scalar; Q],
     pub dst: &'a [*mut S::Scalar; Q],

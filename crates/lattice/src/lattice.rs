@@ -1028,6 +1028,8 @@ impl<T: Real> Sweep<'_, T> {
         // Whole registers, software-pipelined: the next register's moments (its loads, sums
         // and the division) are taken before the current one is relaxed and stored, so the
         // core has the next register's independent work while it finishes the current one.
+        // (Loading the next register before storing this one is safe: every slot is read and
+        // written by one node only in a step, and the two registers hold different nodes.)
         if x + S::LANES <= stop {
             let at = |x: usize| Streams::<S, false> {
                 src: &src,

@@ -230,10 +230,10 @@ pub struct Workspace {
     va: Vec<f64>,
     theta: Vec<f64>,
     len: Vec<f64>,
+    /// Per face: the unnormalised outward normal and the inverse of its length.
+    normal: Vec<[f64; 4]>,
     /// Bending forces, summed apart from the other terms (see `Membrane::eval`).
     bend: Vec<[f64; 3]>,
-    /// The Jülicher gradient's second half (see `Membrane::bending_term`).
-    half_force: Vec<[f64; 3]>,
 }
 
 impl Workspace {
@@ -242,6 +242,9 @@ impl Workspace {
         self.va.resize(nv, 0.0);
         self.theta.resize(ne, 0.0);
         self.len.resize(ne, 0.0);
+    }
+    fn ensure_faces(&mut self, nf: usize) {
+        self.normal.resize(nf, [0.0; 4]);
     }
 }
 
@@ -257,6 +260,8 @@ pub struct Membrane {
     reference: Vec<[f64; 3]>,
     faces: Vec<[u32; 3]>,
     edges: Vec<Edge>,
+    /// Per edge, the faces `(i, j, k)` and `(j, i, l)` (indices into `faces`).
+    edge_faces: Vec<[u32; 2]>,
     ref_faces: Vec<RefFace>,
     v0: f64,
     a0: f64,
@@ -294,11 +299,13 @@ impl Membrane {
                 }
             })
             .collect();
+        let edge_faces = edge_faces(&reference.faces, &topo.edges);
         let mut m = Membrane {
             moduli,
             reference: x.clone(),
             faces: reference.faces.clone(),
             edges: topo.edges,
+            edge_faces,
             ref_faces,
             v0: reference.volume(),
             a0: reference.area(),
@@ -674,106 +681,119 @@ impl Membrane {
                 energy
             }
             BendingModel::Julicher { .. } | BendingModel::JulicherReference => {
-                let Workspace {
-                    vm,
-                    va,
-                    theta,
-                    len,
-                    half_force,
-                    ..
-                } = ws;
-                // The angle pass over two fixed halves of the edges side by side (the second task
-                // also sums the vertex areas over all faces), the gradient pass over two fixed
-                // halves of the edges and faces (`rayon::join`): the term is the longest of the
-                // membrane's, and a fixed split gives the same sums whatever the thread count.
-                let (e0, e1) = self.edges.split_at(self.edges.len() / 2);
-                let (f0, f1) = self.faces.split_at(self.faces.len() / 2);
-                let angles = |edges: &[Edge], th: &mut [f64], ln: &mut [f64]| {
-                    for ((e, t), l) in edges.iter().zip(th).zip(ln) {
-                        let h = hinge(x, e);
-                        *t = h.theta();
-                        *l = h.len;
-                    }
-                };
-                {
-                    let (t0, t1) = theta.split_at_mut(e0.len());
-                    let (l0, l1) = len.split_at_mut(e0.len());
-                    va.iter_mut().for_each(|v| *v = 0.0);
-                    let va = &mut *va;
-                    rayon::join(
-                        || angles(e0, t0, l0),
-                        || {
-                            angles(e1, t1, l1);
-                            for face in &self.faces {
-                                let a = crate::mesh::face_area(x, face) / 3.0;
-                                for &v in face {
-                                    va[v as usize] += a;
-                                }
-                            }
-                        },
-                    );
-                }
-                vm.iter_mut().for_each(|v| *v = 0.0);
-                for ((e, &t), &l) in self.edges.iter().zip(theta.iter()).zip(len.iter()) {
-                    let m = 0.25 * l * t;
-                    vm[e.i as usize] += m;
-                    vm[e.j as usize] += m;
-                }
-                let mut energy = 0.0;
-                for ((m, a), c0) in vm.iter_mut().zip(va.iter_mut()).zip(&self.spont) {
-                    let two_h = 2.0 * *m / *a;
-                    let d = two_h - c0;
-                    energy += 0.5 * kb * d * d * *a;
-                    // Replace by dE/dM_i and dE/dA_i for the gradient pass.
-                    *m = 2.0 * kb * d;
-                    *a = 0.5 * kb * (c0 * c0 - two_h * two_h);
-                }
-                if let Some(f) = f {
-                    let (vm, va, theta, len) = (&*vm, &*va, &*theta, &*len);
-                    let gradient =
-                        |edges: &[Edge], first: usize, faces: &[[u32; 3]], f: &mut [[f64; 3]]| {
-                            for (k, e) in edges.iter().enumerate() {
-                                let s = 0.25 * (vm[e.i as usize] + vm[e.j as usize]);
-                                let (th, l) = (theta[first + k], len[first + k]);
-                                // d(l theta) = theta dl + l dtheta; dl/dx_j = e/l = -dl/dx_i.
-                                let xi = x[e.i as usize];
-                                let xj = x[e.j as usize];
-                                let u = sub(xj, xi);
-                                let c = -s * th / l;
-                                // Both parts of a vertex's share in one update.
-                                let sl = -s * l;
-                                let [gi, gj, gk, gl] = hinge(x, e).theta_gradient(x, e);
-                                for d in 0..3 {
-                                    f[e.i as usize][d] += sl * gi[d] - c * u[d];
-                                    f[e.j as usize][d] += sl * gj[d] + c * u[d];
-                                    f[e.k as usize][d] += sl * gk[d];
-                                    f[e.l as usize][d] += sl * gl[d];
-                                }
-                            }
-                            for face in faces {
-                                let t = (va[face[0] as usize]
-                                    + va[face[1] as usize]
-                                    + va[face[2] as usize])
-                                    / 3.0;
-                                add_area_gradient(x, face, -t, f);
-                            }
-                        };
-                    half_force.clear();
-                    half_force.resize(x.len(), [0.0; 3]);
-                    let other = &mut *half_force;
-                    rayon::join(
-                        || gradient(e0, 0, f0, f),
-                        || gradient(e1, e0.len(), f1, other),
-                    );
-                    for (f, h) in f.iter_mut().zip(half_force.iter()) {
-                        for d in 0..3 {
-                            f[d] += h[d];
-                        }
-                    }
-                }
-                energy
+                self.julicher(x, f, ws)
             }
         }
+    }
+
+    /// The Jülicher term `E = kappa_b/2 sum_v (2 M_v/A_v - c0_v)^2 A_v`, with
+    /// `M_v = sum_{e at v} l_e theta_e / 4` and `A_v` a third of the area of the faces at `v`,
+    /// and its exact gradient.
+    ///
+    /// Each face's normal `n = (b - a) x (c - a)` and `1/|n|` are computed once and shared by
+    /// the three hinges that use the face and by the area gradient: the hinge's
+    /// `n1 = (x_j - x_i) x (x_k - x_i)` is the normal of its face `(i, j, k)`, and
+    /// `n2 = (x_l - x_i) x (x_j - x_i)` that of `(j, i, l)`. Per hinge then
+    /// `theta = atan2((n1 x n2) . e, l n1 . n2)` (`e = x_j - x_i`, `l = |e|`) and
+    /// `dtheta/dx_k = -l n1/|n1|^2`, `dtheta/dx_l = -l n2/|n2|^2`,
+    /// `dtheta/dx_i = -((1 - a1) dtheta/dx_k + (1 - a2) dtheta/dx_l)`,
+    /// `dtheta/dx_j = -(a1 dtheta/dx_k + a2 dtheta/dx_l)` with `a1 = (x_k - x_i).e/l^2`,
+    /// `a2 = (x_l - x_i).e/l^2`; `dl/dx_j = e/l = -dl/dx_i`; `dA_face/dx_a = n x (x_c - x_b)/(2|n|)`.
+    fn julicher(&self, x: &[[f64; 3]], f: Option<&mut [[f64; 3]]>, ws: &mut Workspace) -> f64 {
+        let kb = self.moduli.kappa_b;
+        ws.ensure_faces(self.faces.len());
+        let Workspace {
+            vm,
+            va,
+            theta,
+            len,
+            normal,
+            ..
+        } = ws;
+        va.iter_mut().for_each(|v| *v = 0.0);
+        for (face, out) in self.faces.iter().zip(normal.iter_mut()) {
+            let [a, b, c] = face.map(|i| x[i as usize]);
+            let n = cross(sub(b, a), sub(c, a));
+            let r = norm(n);
+            *out = [n[0], n[1], n[2], 1.0 / r];
+            let third = r / 6.0;
+            for &v in face {
+                va[v as usize] += third;
+            }
+        }
+        vm.iter_mut().for_each(|v| *v = 0.0);
+        for (((e, ef), t), ln) in self
+            .edges
+            .iter()
+            .zip(&self.edge_faces)
+            .zip(theta.iter_mut())
+            .zip(len.iter_mut())
+        {
+            let u = sub(x[e.j as usize], x[e.i as usize]);
+            let l = norm(u);
+            let [p, q] = ef.map(|k| normal[k as usize]);
+            let (n1, n2) = ([p[0], p[1], p[2]], [q[0], q[1], q[2]]);
+            let th = atan2(dot(cross(n1, n2), u), l * dot(n1, n2));
+            *t = th;
+            *ln = l;
+            let m = 0.25 * l * th;
+            vm[e.i as usize] += m;
+            vm[e.j as usize] += m;
+        }
+        let mut energy = 0.0;
+        for ((m, a), c0) in vm.iter_mut().zip(va.iter_mut()).zip(&self.spont) {
+            let two_h = 2.0 * *m / *a;
+            let d = two_h - c0;
+            energy += 0.5 * kb * d * d * *a;
+            // Replace by dE/dM_i and dE/dA_i for the gradient pass.
+            *m = 2.0 * kb * d;
+            *a = 0.5 * kb * (c0 * c0 - two_h * two_h);
+        }
+        let Some(f) = f else {
+            return energy;
+        };
+        for (((e, ef), &th), &l) in self
+            .edges
+            .iter()
+            .zip(&self.edge_faces)
+            .zip(theta.iter())
+            .zip(len.iter())
+        {
+            let (i, j, k, ll) = (e.i as usize, e.j as usize, e.k as usize, e.l as usize);
+            // dE/d(l theta) = (dE/dM_i + dE/dM_j)/4.
+            let s = 0.25 * (vm[i] + vm[j]);
+            let xi = x[i];
+            let u = sub(x[j], xi);
+            let inv_l = 1.0 / l;
+            let inv_l2 = inv_l * inv_l;
+            let a1 = dot(sub(x[k], xi), u) * inv_l2;
+            let a2 = dot(sub(x[ll], xi), u) * inv_l2;
+            let [p, q] = ef.map(|k| normal[k as usize]);
+            // -s l dtheta/dx_k = s l^2 n1/|n1|^2, and the same at l.
+            let (g1, g2) = (s * l * l * p[3] * p[3], s * l * l * q[3] * q[3]);
+            let fk = [g1 * p[0], g1 * p[1], g1 * p[2]];
+            let fl = [g2 * q[0], g2 * q[1], g2 * q[2]];
+            // -s theta dl/dx_j.
+            let c = s * th * inv_l;
+            for d in 0..3 {
+                let (gk, gl) = (fk[d], fl[d]);
+                f[i][d] += -((1.0 - a1) * gk + (1.0 - a2) * gl) + c * u[d];
+                f[j][d] += -(a1 * gk + a2 * gl) - c * u[d];
+                f[k][d] += gk;
+                f[ll][d] += gl;
+            }
+        }
+        for (face, nr) in self.faces.iter().zip(normal.iter()) {
+            let [ia, ib, ic] = face.map(|i| i as usize);
+            let t = (va[ia] + va[ib] + va[ic]) / 3.0;
+            let (a, b, c) = (x[ia], x[ib], x[ic]);
+            let n = [nr[0], nr[1], nr[2]];
+            let k = -0.5 * t * nr[3];
+            axpy(&mut f[ia], k, cross(n, sub(c, b)));
+            axpy(&mut f[ib], k, cross(n, sub(a, c)));
+            axpy(&mut f[ic], k, cross(n, sub(b, a)));
+        }
+        energy
     }
 
     /// Volume, global-area and local-area penalties; returns `(E_V, E_A, E_a, A, V)`.
@@ -829,6 +849,21 @@ impl Membrane {
         }
         (e_vol, e_area, e_local, area, vol)
     }
+}
+
+/// For each edge, the faces `(i, j, k)` and `(j, i, l)`: those that traverse `i -> j` and
+/// `j -> i`.
+fn edge_faces(faces: &[[u32; 3]], edges: &[Edge]) -> Vec<[u32; 2]> {
+    let mut by_half_edge = std::collections::HashMap::with_capacity(3 * faces.len());
+    for (n, f) in faces.iter().enumerate() {
+        for c in 0..3 {
+            by_half_edge.insert((f[c], f[(c + 1) % 3]), n as u32);
+        }
+    }
+    edges
+        .iter()
+        .map(|e| [by_half_edge[&(e.i, e.j)], by_half_edge[&(e.j, e.i)]])
+        .collect()
 }
 
 fn mask(term: Term) -> [bool; 5] {
@@ -978,7 +1013,70 @@ impl Hinge {
 
 #[cfg(test)]
 mod tests {
-    use super::atan2;
+    use super::{atan2, hinge, BendingModel, Membrane, Moduli};
+    use crate::mesh::icosphere;
+
+    /// A sphere of radius 5 stretched into an uneven ellipsoid and twisted a little.
+    fn deformed_sphere() -> (Membrane, Vec<[f64; 3]>) {
+        let mesh = icosphere(6, 5.0);
+        let x = mesh
+            .vertices
+            .iter()
+            .map(|&[a, b, c]| [1.3 * a + 0.1 * c, 0.8 * b + 0.05 * a * c / 5.0, 0.9 * c])
+            .collect();
+        let moduli = Moduli {
+            kappa_b: 0.7,
+            bending: BendingModel::Julicher { c0: 0.3 },
+            ..Moduli::default()
+        };
+        (Membrane::new(&mesh, moduli).unwrap(), x)
+    }
+
+    #[test]
+    fn edge_faces_are_the_hinge_faces() {
+        // Face (i, j, k) traverses i -> j and holds k; face (j, i, l) traverses j -> i and
+        // holds l; and its normal is the hinge's n1 (n2), the same vector up to round-off.
+        let (m, x) = deformed_sphere();
+        for (e, [f1, f2]) in m.edges.iter().zip(&m.edge_faces) {
+            for (f, (a, b, c)) in [(*f1, (e.i, e.j, e.k)), (*f2, (e.j, e.i, e.l))] {
+                let face = m.faces[f as usize];
+                let r = face.iter().position(|&v| v == a).unwrap();
+                assert_eq!([face[(r + 1) % 3], face[(r + 2) % 3]], [b, c], "edge {e:?}");
+            }
+            let h = hinge(&x, e);
+            for (f, n) in [(*f1, h.n1), (*f2, h.n2)] {
+                let [p, q, r] = m.faces[f as usize].map(|v| x[v as usize]);
+                let nf = super::cross(super::sub(q, p), super::sub(r, p));
+                let err = super::norm(super::sub(nf, n)) / super::norm(n);
+                assert!(err < 1e-13, "edge {e:?}: normal off by {err:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn julicher_energy_matches_the_hinge_curvatures() {
+        // The energy from the face-normal passes against the one assembled from
+        // `mean_curvature` (angles from each hinge's own cross products) and vertex areas.
+        let (m, x) = deformed_sphere();
+        let mut h = vec![0.0; x.len()];
+        m.mean_curvature(&x, &mut h);
+        let mut va = vec![0.0; x.len()];
+        for f in &m.faces {
+            for &v in f {
+                va[v as usize] += crate::mesh::face_area(&x, f) / 3.0;
+            }
+        }
+        let expected: f64 = h
+            .iter()
+            .zip(&va)
+            .map(|(h, a)| 0.5 * 0.7 * (2.0 * h - 0.3).powi(2) * a)
+            .sum();
+        let got = m.energies(&x).bending;
+        assert!(
+            ((got - expected) / expected).abs() < 1e-12,
+            "{got} vs {expected}"
+        );
+    }
 
     #[test]
     fn atan2_matches_the_library() {

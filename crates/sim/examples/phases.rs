@@ -5,6 +5,7 @@
 //! cargo run --release -p squeeze-sim --example phases -- cold  # a fluid step before the sampling,
 //!                                                               # as in a coupled step
 //! cargo run --release -p squeeze-sim --example phases -- inside
+//! cargo run --release -p squeeze-sim --example phases -- steps 500  # coupled steps only (for perf)
 
 use squeeze_sim::ib::Window;
 
@@ -13,6 +14,25 @@ fn main() {
     let mode = std::env::args().nth(1).unwrap_or_default();
     if mode == "inside" {
         return fluid_inside();
+    }
+    if mode == "steps" {
+        let n = std::env::args()
+            .nth(2)
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(500);
+        let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
+        let geom = geom.resolve().unwrap();
+        let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
+        let s = Instant::now();
+        rayon::scope(|_| {
+            for _ in 0..n {
+                sim.step().unwrap();
+            }
+        });
+        let per = s.elapsed().as_secs_f64() / n as f64;
+        println!("{n} coupled steps: {:.3} ms per step", per * 1e3);
+        println!("{:?}", sim.times.per_step());
+        return;
     }
     let cold = mode == "cold";
     let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);

@@ -83,12 +83,12 @@ impl Kernel {
 
     /// First lattice coordinate and weights of the one-dimensional stencil at `x` (entries past
     /// `support()` are zero).
-    #[inline]
+    #[inline(always)]
     pub fn stencil_1d(self, x: f64) -> (i64, [f64; 4]) {
         if self == Kernel::Peskin4 {
             // With r = x - floor(x), the four distances 1 + r, r, 1 - r, 2 - r all give the
             // same root sqrt(1 + 4r - 4r^2) in phi: one square root instead of four.
-            let fl = x.floor();
+            let fl = floor(x);
             let r = x - fl;
             let q = (1.0 + 4.0 * r - 4.0 * r * r).sqrt();
             let w = [
@@ -121,6 +121,25 @@ impl Kernel {
     }
 }
 
+/// `x.floor()` without the library call that x86-64's baseline instruction set (no SSE4.1
+/// `roundsd`) makes of it: the call's latency, three per stencil, dominated making the
+/// stencils of a membrane. Exact: the truncation `x as i64` is exact below 2^52, where every
+/// `f64` with a fraction lies, and rounds toward zero, which is the floor but for negative
+/// non-integers (the sign copied back keeps `floor(-0.0) = -0.0`).
+#[inline(always)]
+fn floor(x: f64) -> f64 {
+    if x.abs() < 4.0e15 {
+        let t = ((x as i64) as f64).copysign(x);
+        if t > x {
+            t - 1.0
+        } else {
+            t
+        }
+    } else {
+        x.floor()
+    }
+}
+
 /// The three-dimensional stencil of one point: weights `w[0][a] w[1][b] w[2][c]` on the node
 /// `base + (a, b, c)` (unwrapped coordinates).
 #[derive(Clone, Copy, Debug)]
@@ -131,7 +150,7 @@ pub struct Stencil {
 }
 
 impl Stencil {
-    #[inline]
+    #[inline(always)]
     pub fn new(kernel: Kernel, p: [f64; 3]) -> Self {
         let (b0, w0) = kernel.stencil_1d(p[0]);
         let (b1, w1) = kernel.stencil_1d(p[1]);
@@ -1511,6 +1530,32 @@ mod tests {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn floor_is_the_library_floor() {
+        let mut s = 3;
+        let special = [
+            0.0, -0.0, 1.0, -1.0, 0.5, -0.5, 1e-300, -1e-300, 4.0e15, -4.0e15,
+        ];
+        let big = [
+            4.5e15,
+            -4.5e15,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let random = (0..100_000).map(|k| {
+            let r = rng(&mut s) - 0.5;
+            r * [1.0, 64.0, 1e6, 1e15][k % 4]
+        });
+        for x in special.into_iter().chain(big).chain(random) {
+            assert_eq!(floor(x).to_bits(), x.floor().to_bits(), "floor({x:e})");
+            let i = (x * 8.0).round() / 8.0;
+            assert_eq!(floor(i).to_bits(), i.floor().to_bits(), "floor({i:e})");
+        }
+        assert!(floor(f64::NAN).is_nan());
     }
 
     #[test]

@@ -578,6 +578,9 @@ impl Membrane {
         let ks = self.moduli.kappa_s;
         let ka = self.moduli.kappa_alpha;
         let law = self.moduli.law;
+        // The law's constant factors, divided once (a division per face and term was a fifth
+        // of the term's time).
+        let (ks12, ka12, ks6, ka6) = (ks / 12.0, ka / 12.0, ks / 6.0, ka / 6.0);
         let mut energy = 0.0;
         for (face, r) in self.faces.iter().zip(&self.ref_faces) {
             let [i0, i1, i2] = face.map(|i| i as usize);
@@ -592,15 +595,14 @@ impl Membrane {
             let inv2 = j2 - 1.0;
             let (w, w1, w2) = match law {
                 StrainLaw::Skalak => (
-                    ks * (inv1 * inv1 + 2.0 * inv1 - 2.0 * inv2) / 12.0 + ka * inv2 * inv2 / 12.0,
-                    ks * (inv1 + 1.0) / 6.0,
-                    (ka * inv2 - ks) / 6.0,
+                    ks12 * (inv1 * inv1 + 2.0 * inv1 - 2.0 * inv2) + ka12 * inv2 * inv2,
+                    ks6 * (inv1 + 1.0),
+                    ka6 * inv2 - ks6,
                 ),
-                StrainLaw::NeoHookean => (
-                    ks / 6.0 * (inv1 - 1.0 + 1.0 / j2),
-                    ks / 6.0,
-                    -ks / (6.0 * j2 * j2),
-                ),
+                StrainLaw::NeoHookean => {
+                    let inv_j2 = 1.0 / j2;
+                    (ks6 * (inv1 - 1.0 + inv_j2), ks6, -ks6 * inv_j2 * inv_j2)
+                }
             };
             energy += r.area0 * w;
             if let Some(f) = f.as_deref_mut() {

@@ -462,7 +462,7 @@ pub fn solid_fraction(geom: &Geometry, p: [f64; 3]) -> f64 {
 
 /// [`solid_fraction`] and its gradient (pointing into the wall).
 pub fn solid_fraction_grad(geom: &Geometry, p: [f64; 3]) -> (f64, [f64; 3]) {
-    let b = p.map(|c| c.floor());
+    let b = p.map(crate::ib::floor);
     let t = [p[0] - b[0], p[1] - b[1], p[2] - b[2]];
     let b = b.map(|c| c as i64);
     let mut s = 0.0;

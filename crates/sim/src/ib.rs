@@ -100,9 +100,9 @@ impl Kernel {
             return (fl as i64 - 1, w);
         }
         let base = match self {
-            Kernel::Peskin4 => x.floor() as i64 - 1,
-            Kernel::Peskin3 => (x + 0.5).floor() as i64 - 1,
-            Kernel::Linear => x.floor() as i64,
+            Kernel::Peskin4 => floor(x) as i64 - 1,
+            Kernel::Peskin3 => floor(x + 0.5) as i64 - 1,
+            Kernel::Linear => floor(x) as i64,
         };
         let mut w = [0.0; 4];
         for (a, wa) in w.iter_mut().enumerate().take(self.support()) {
@@ -127,7 +127,7 @@ impl Kernel {
 /// `f64` with a fraction lies, and rounds toward zero, which is the floor but for negative
 /// non-integers (the sign copied back keeps `floor(-0.0) = -0.0`).
 #[inline(always)]
-fn floor(x: f64) -> f64 {
+pub(crate) fn floor(x: f64) -> f64 {
     if x.abs() < 4.0e15 {
         let t = ((x as i64) as f64).copysign(x);
         if t > x {
@@ -880,7 +880,9 @@ impl Window {
                     for r in first_row..first_row + AHEAD {
                         wr.prefetch_row(u, stride, r);
                     }
-                    let mut m = 0.0f64;
+                    // Largest square speed, and a sum of them that is NaN if any is (squares
+                    // are never negative, so the sum cannot cancel to NaN): no branch per cell.
+                    let (mut m, mut sum) = (0.0f64, 0.0f64);
                     for (i, out) in out.chunks_mut(d0).enumerate() {
                         let r = first_row + i;
                         wr.prefetch_row(u, stride, r + AHEAD);
@@ -896,10 +898,16 @@ impl Window {
                                 let n = n as usize;
                                 [0, 1, 2].map(|a| u[a * stride + n].to_f64())
                             };
-                            m = nan_max(m, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                            let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                            m = if s2 > m { s2 } else { m };
+                            sum += s2;
                         }
                     }
-                    m
+                    if sum.is_nan() {
+                        f64::NAN
+                    } else {
+                        m
+                    }
                 })
                 .reduce(|| 0.0, nan_max);
             w.vel = vel;
@@ -1498,7 +1506,7 @@ impl Window {
     /// Whether the eight lattice points around `p` (floor(p) + {0, 1}^3) all lie in the window
     /// and are fluid: then `p` is clear of every wall (its solid fraction is exactly zero).
     pub fn all_fluid_around(&self, p: [f64; 3]) -> bool {
-        let b = p.map(|c| c.floor());
+        let b = p.map(floor);
         if !b.iter().all(|c| c.is_finite()) {
             return false;
         }
@@ -1648,6 +1656,31 @@ mod tests {
         let mut fluid = Fluid::from_config(&geom, &cfg).unwrap();
         fluid.enable_force_field();
         fluid
+    }
+
+    #[test]
+    fn read_step_velocity_reports_a_nan() {
+        // One NaN force at one point makes the collision's velocity NaN at the cells its
+        // stencil covers: the largest speed the read returns is NaN (the stability guard's
+        // cue), for either precision; finite forces give a finite speed.
+        for precision in [Precision::F64, Precision::F32] {
+            let mut fluid = sequence_fluid(precision, Duct::Periodic);
+            let mut s = 5;
+            let pts = cloud(&mut s, 30, 3.0, 8.0);
+            let mut w = Window::default();
+            for poison in [false, true] {
+                let mut f = cloud(&mut s, pts.len(), -1e-3, 2e-3);
+                if poison {
+                    f[17][1] = f64::NAN;
+                }
+                w.clear_in(&mut fluid);
+                w.fit(Kernel::Peskin4, &pts, fluid.geometry(), fluid.solid_mask());
+                w.spread_to(Kernel::Peskin4, &pts, &f, &mut fluid);
+                fluid.step();
+                let vmax = w.read_step_velocity(&fluid);
+                assert_eq!(vmax.is_nan(), poison, "{precision:?}: {vmax}");
+            }
+        }
     }
 
     #[test]

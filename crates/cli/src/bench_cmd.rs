@@ -1,4 +1,5 @@
 //! `squeeze bench lattice`: kernel speed against the memory bandwidth measured in the same run.
+//! `squeeze bench coupled`: the cost of a coupled step against the bare fluid step.
 
 use clap::{Args, Subcommand, ValueEnum};
 use serde::Serialize;
@@ -15,6 +16,30 @@ pub struct BenchArgs {
 pub enum BenchWhat {
     /// Fluid-node updates per second of the lattice kernel.
     Lattice(LatticeBench),
+    /// A full coupled step (capsule + fluid) against the bare fluid step on the paper domain
+    /// (208 x 52 x 52, neck d = 5.5, L = 100): the coupling's cost.
+    Coupled(CoupledBench),
+}
+
+#[derive(Args)]
+pub struct CoupledBench {
+    /// Capsule radius R0 in lattice units (the paper's runs: 5.5 to 8).
+    #[arg(long, default_value_t = 8.0)]
+    pub radius: f64,
+    /// Mesh faces, 20 n^2 (80, 320, 720, 1280, 2000, ...).
+    #[arg(long, default_value_t = 1280)]
+    pub faces: usize,
+    /// Steps per round of each kind (rounded up to whole AA cycles).
+    #[arg(long, default_value_t = 20)]
+    pub steps: u64,
+    /// Rounds; the kinds of step alternate one AA cycle at a time and medians are reported.
+    #[arg(long, default_value_t = 10)]
+    pub repeats: usize,
+    /// Threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum, Serialize)]
@@ -113,7 +138,10 @@ fn geometry(size: [usize; 3], g: BenchGeometry) -> anyhow::Result<Geometry> {
 }
 
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
-    let BenchWhat::Lattice(b) = a.what;
+    let b = match a.what {
+        BenchWhat::Lattice(b) => b,
+        BenchWhat::Coupled(c) => return coupled(c),
+    };
     if b.samples == 0 || b.steps == 0 {
         anyhow::bail!("--samples and --steps must be at least 1");
     }
@@ -193,6 +221,60 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 r.threads, r.isa, mlups, b.samples, bytes, kernel_gbs, triad_gbs, r.kernel_over_triad, r.fluid_fraction, edge_nodes as f64 / fluid_nodes as f64
             );
         }
+        Ok(())
+    })
+}
+
+/// `squeeze bench coupled`: [`squeeze_sim::bench::coupled_overhead`] on the paper case.
+fn coupled(c: CoupledBench) -> anyhow::Result<()> {
+    if c.steps == 0 || c.steps > 100_000 {
+        anyhow::bail!("--steps must be in [1, 100000], got {}", c.steps);
+    }
+    if c.repeats == 0 || c.repeats > 10_000 {
+        anyhow::bail!("--repeats must be in [1, 10000], got {}", c.repeats);
+    }
+    let (geom, fluid, mut container) = squeeze_sim::bench::paper_case(c.radius);
+    container.faces = c.faces;
+    crate::with_threads(c.threads.unwrap_or(0), || {
+        let o =
+            squeeze_sim::bench::coupled_overhead(&geom, &fluid, &container, c.steps, c.repeats)?;
+        if c.json {
+            println!("{}", serde_json::to_string(&o)?);
+            return Ok(());
+        }
+        let ms = |s: f64| s * 1e3;
+        let p = &o.phases;
+        println!(
+            "paper domain, R0 = {}, {} vertices, {} threads, {} steps of each kind (medians):",
+            c.radius,
+            o.vertices,
+            rayon::current_num_threads(),
+            o.steps
+        );
+        println!(
+            "  coupled step {:.3} ms; bare fluid step {:.3} ms (+{:.1} %); the coupled run's own lattice unforced {:.3} ms (+{:.1} %)",
+            ms(o.coupled_step),
+            ms(o.fluid_step),
+            100.0 * o.overhead,
+            ms(o.own_fluid_step),
+            100.0 * o.own_overhead
+        );
+        println!(
+            "  coupling outside the sweep {:.3} ms ({:.1} % of the fluid step): forces and fit {:.3}, spread {:.3}, velocity read {:.3}, node update {:.3} ms; fluid step inside {:.3} ms",
+            ms(o.coupling),
+            100.0 * o.coupling_share,
+            ms(p.forces_and_fit),
+            ms(p.spread),
+            ms(p.sample),
+            ms(p.advect),
+            ms(o.coupled_fluid_step)
+        );
+        let verdict = |x: f64| if x <= 0.10 { "within" } else { "above" };
+        println!(
+            "  target +10 %: {} against the bare lattice, {} against the own lattice",
+            verdict(o.overhead),
+            verdict(o.own_overhead)
+        );
         Ok(())
     })
 }

@@ -109,3 +109,57 @@ fn bench_reports_json() {
         .unwrap();
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[test]
+fn coupled_bench_reports_json_and_rejects_bad_input() {
+    // Two rounds of one AA cycle of each kind on the paper domain: every time positive and
+    // the ratios consistent with them.
+    let st = squeeze()
+        .args([
+            "bench",
+            "coupled",
+            "--steps",
+            "2",
+            "--repeats",
+            "2",
+            "--radius",
+            "6",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    let get = |k: &str| {
+        r[k].as_f64()
+            .unwrap_or_else(|| panic!("{k} missing in {r}"))
+    };
+    for k in ["fluid_step", "own_fluid_step", "coupled_step", "coupling"] {
+        assert!(get(k) > 0.0, "{k} = {}", get(k));
+    }
+    let ratio = get("coupled_step") / get("fluid_step") - 1.0;
+    assert!((get("overhead") - ratio).abs() < 1e-12);
+    assert_eq!(r["vertices"], 642);
+    assert_eq!(r["fluid_nodes"], 300_832);
+    for (args, key) in [
+        (&["--radius", "40"][..], "radius"),
+        (&["--faces", "1000"][..], "faces"),
+        (&["--steps", "0"][..], "--steps"),
+    ] {
+        let bad = squeeze()
+            .args(["bench", "coupled"])
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&bad.stderr);
+        assert_eq!(bad.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(key) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+}

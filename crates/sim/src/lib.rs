@@ -35,12 +35,14 @@ pub struct Progress {
 /// Why a run stopped early.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    // (Not a `source`: the message already holds the inner error, and a chain would print it
+    // twice.)
     #[error("invalid config: {0}")]
-    Config(#[from] ConfigError),
-    #[error("{path}: {source}")]
+    Config(ConfigError),
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("unstable at step {step}: {cause}; {advice}")]
     Unstable {
@@ -50,11 +52,17 @@ pub enum SimError {
     },
 }
 
+impl From<ConfigError> for SimError {
+    fn from(e: ConfigError) -> Self {
+        SimError::Config(e)
+    }
+}
+
 impl SimError {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         SimError::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         }
     }
 }

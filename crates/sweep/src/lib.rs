@@ -40,10 +40,11 @@ pub enum SweepError {
         key: String,
         message: String,
     },
-    #[error("{path}: {source}")]
+    // (Not a `source`: the message holds it; a chain would print it twice.)
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{}: {message}", path.display())]
     Store { path: PathBuf, message: String },
@@ -57,7 +58,7 @@ impl SweepError {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         SweepError::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         }
     }
 }

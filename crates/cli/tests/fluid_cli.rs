@@ -13,6 +13,17 @@ fn tmp(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// Runs `squeeze ARGS`, asserts success and parses its stdout as JSON.
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let st = squeeze().args(args).output().unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    serde_json::from_slice(&st.stdout).unwrap()
+}
+
 #[test]
 fn duct_example_reaches_the_poiseuille_flow() {
     let out = tmp("duct");
@@ -78,28 +89,19 @@ fn bad_config_exits_2_and_names_the_key() {
 
 #[test]
 fn bench_reports_json() {
-    let st = squeeze()
-        .args([
-            "bench",
-            "lattice",
-            "--size",
-            "32x12x12",
-            "--steps",
-            "4",
-            "--samples",
-            "1",
-            "--geometry",
-            "constriction",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
-    let r: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    let r = json_of(&[
+        "bench",
+        "lattice",
+        "--size",
+        "32x12x12",
+        "--steps",
+        "4",
+        "--samples",
+        "1",
+        "--geometry",
+        "constriction",
+        "--json",
+    ]);
     assert!(r["mlups"].as_f64().unwrap() > 0.0);
     assert_eq!(r["bytes_per_update"], 304);
     assert!(r["fluid_fraction"].as_f64().unwrap() < 1.0);
@@ -114,26 +116,17 @@ fn bench_reports_json() {
 fn coupled_bench_reports_json_and_rejects_bad_input() {
     // Two rounds of one AA cycle of each kind on the paper domain: every time positive and
     // the ratios consistent with them.
-    let st = squeeze()
-        .args([
-            "bench",
-            "coupled",
-            "--steps",
-            "2",
-            "--repeats",
-            "2",
-            "--radius",
-            "6",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
-    let r: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    let r = json_of(&[
+        "bench",
+        "coupled",
+        "--steps",
+        "2",
+        "--repeats",
+        "2",
+        "--radius",
+        "6",
+        "--json",
+    ]);
     let get = |k: &str| {
         r[k].as_f64()
             .unwrap_or_else(|| panic!("{k} missing in {r}"))

@@ -637,16 +637,30 @@ impl<T: Real> Lattice<T> {
             forced: &self.forced,
             wall_term: &self.wall_term,
         };
+        // With a forced region the sweep starts at its first row (and wraps around to row 0
+        // at the end): the first thread then collides the forced rows while the force lines
+        // just spread, and the velocity lines read after the last step, are still in cache.
+        // The order of the rows changes no value (each node's update is independent within a
+        // step). In-process A/B on the paper domain (coupled steps alternating with and without
+        // this start, seven runs): the fluid step inside a coupled step 0.14 ms faster on
+        // average (-0.29 to +0.06 ms); the same start on an unforced lattice changes nothing.
+        let first = if field {
+            self.forced.iter().position(|s| !s.is_empty()).unwrap_or(0) as u32
+        } else {
+            0
+        };
+        let runs_split = self.runs.partition_point(|r| r.row < first);
+        let rows_split = self.rows.partition_point(|r| r.row < first);
         match self.pattern {
             Pattern::Aa => {
                 if self.time.is_multiple_of(2) {
-                    ctx.dispatch(Work::Runs(&self.runs), Phase::Even, field);
+                    ctx.dispatch(Work::Runs(&self.runs), runs_split, Phase::Even, field);
                 } else {
-                    ctx.dispatch(Work::Rows(&self.rows), Phase::Odd, field);
+                    ctx.dispatch(Work::Rows(&self.rows), rows_split, Phase::Odd, field);
                 }
             }
             Pattern::Ab => {
-                ctx.dispatch(Work::Rows(&self.rows), Phase::Pull, field);
+                ctx.dispatch(Work::Rows(&self.rows), rows_split, Phase::Pull, field);
                 std::mem::swap(&mut self.f, &mut self.g);
             }
         }
@@ -804,7 +818,8 @@ where
 }
 
 impl<T: Real> Sweep<'_, T> {
-    fn dispatch(&self, work: Work<'_>, phase: Phase, field: bool) {
+    /// Sweeps `work` from item `split` to the end, then from the start to `split`.
+    fn dispatch(&self, work: Work<'_>, split: usize, phase: Phase, field: bool) {
         // Chunks small enough for load balance, large enough to amortise scheduling.
         const CHUNK: usize = 16;
         let isa = isa();
@@ -833,8 +848,14 @@ impl<T: Real> Sweep<'_, T> {
             }
         };
         match work {
-            Work::Runs(r) => r.par_chunks(CHUNK).for_each(|c| one(Work::Runs(c))),
-            Work::Rows(r) => r.par_chunks(CHUNK).for_each(|c| one(Work::Rows(c))),
+            Work::Runs(r) => r[split..]
+                .par_chunks(CHUNK)
+                .chain(r[..split].par_chunks(CHUNK))
+                .for_each(|c| one(Work::Runs(c))),
+            Work::Rows(r) => r[split..]
+                .par_chunks(CHUNK)
+                .chain(r[..split].par_chunks(CHUNK))
+                .for_each(|c| one(Work::Rows(c))),
         }
     }
 }

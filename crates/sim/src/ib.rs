@@ -886,7 +886,11 @@ impl Window {
                     for (i, out) in out.chunks_mut(d0).enumerate() {
                         let r = first_row + i;
                         wr.prefetch_row(u, stride, r + AHEAD);
-                        for (k, v) in out.iter_mut().enumerate() {
+                        // Outside the covered range no cell is covered.
+                        let (lo, hi) = wr.covered_range(r);
+                        out[..lo].fill([0.0; 3]);
+                        out[hi..].fill([0.0; 3]);
+                        for (k, v) in out.iter_mut().enumerate().take(hi).skip(lo) {
                             let cell = r * d0 + k;
                             let n = nodes[cell];
                             *v = if !need[cell] {
@@ -1379,6 +1383,10 @@ impl Window {
         };
         let node = &self.node;
         let need = &self.need;
+        let cover = |r: usize| match self.cover.get(r) {
+            Some(&(lo, hi)) if lo < hi => (lo as usize, hi as usize),
+            _ => (0, 0),
+        };
         self.force
             .par_chunks_mut((SLAB * plane).max(1))
             .enumerate()
@@ -1397,8 +1405,10 @@ impl Window {
                     let d0 = d0.max(1);
                     let rows = chunk.len() / d0;
                     for r in 0..rows {
-                        let cells = first + r * d0..first + (r + 1) * d0;
-                        let local = r * d0..(r + 1) * d0;
+                        // Only the covered range holds forces.
+                        let (lo, hi) = cover(first / d0 + r);
+                        let cells = first + r * d0 + lo..first + r * d0 + hi;
+                        let local = r * d0 + lo..r * d0 + hi;
                         // SAFETY: the lattice rows of distinct window rows are distinct
                         // (`wraps` is false in `spread_to`), so no two tasks touch the same field
                         // entries or spans; the pointers outlive the parallel loop.
@@ -1478,8 +1488,9 @@ impl Window {
     }
 
     /// Calls `f(lattice row, cells)` for every window row that lies on the lattice (every
-    /// window row maps to one lattice row, j + ny k), in window order; `cells` yields each
-    /// cell's node and whether a stencil covers it. The row is `None` where every cell is solid.
+    /// window row maps to one lattice row, j + ny k), in window order; `cells` yields the
+    /// node of each cell in the row's covered range (`cover`) and whether a stencil covers it.
+    /// The row is `None` where that range is empty or all solid.
     fn for_each_row<'s>(
         &'s self,
         nx: usize,
@@ -1489,12 +1500,23 @@ impl Window {
         ),
     ) {
         let d0 = self.dims[0].max(1);
-        for (nodes, need) in self.node.chunks(d0).zip(self.need.chunks(d0)) {
+        for (r, (nodes, need)) in self.node.chunks(d0).zip(self.need.chunks(d0)).enumerate() {
+            let (lo, hi) = self.covered_range(r);
+            let (nodes, need) = (&nodes[lo..hi], &need[lo..hi]);
             let row = nodes
                 .iter()
                 .find(|&&n| n != SOLID)
                 .map(|&n| n as usize / nx);
             f(row, nodes.iter().zip(need.iter()));
+        }
+    }
+
+    /// The cells `lo..hi` of window row `r` that hold its covered cells (empty if none).
+    #[inline]
+    fn covered_range(&self, r: usize) -> (usize, usize) {
+        match self.cover.get(r) {
+            Some(&(lo, hi)) if lo < hi => (lo as usize, hi as usize),
+            _ => (0, 0),
         }
     }
 

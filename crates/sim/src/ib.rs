@@ -490,6 +490,9 @@ pub struct Window {
     map_key: Option<([i64; 3], [usize; 3], Geometry)>,
     /// Whether some window cell is solid (else every stencil's wall normalisation is 1).
     any_solid: bool,
+    /// Spreading's points per slab of z planes (see `SlabCtx::points`).
+    slab_points: Vec<u32>,
+    slab_starts: Vec<usize>,
     /// Per cell: fluid, all neighbours fluid (the lattice's inner mask) and away from the x
     /// ends, so its populations are plain contiguous runs. Made by the first sampling after a
     /// new node map (`fast_valid`).
@@ -508,6 +511,10 @@ struct SlabCtx<'a> {
     plane: usize,
     slab: usize,
     any_solid: bool,
+    /// The points whose stencils reach slab k: `points[starts[k]..starts[k + 1]]`, in vertex
+    /// order.
+    points: &'a [u32],
+    starts: &'a [usize],
 }
 
 /// The points' stencils (with wall normalisation and position) and their forces.
@@ -522,11 +529,9 @@ impl SlabCtx<'_> {
         chunk.iter_mut().for_each(|f| *f = [0.0; 3]);
         let (z_lo, z_hi) = ((k * slab) as i64, ((k + 1) * slab) as i64);
         let first = k * slab * plane;
-        for ((s, norm, _), f) in stencils.iter().zip(forces) {
+        for &v in &self.points[self.starts[k]..self.starts[k + 1]] {
+            let ((s, norm, _), f) = (&stencils[v as usize], &forces[v as usize]);
             let z0 = s.base[2] - origin[2];
-            if z0 >= z_hi || z0 + s.n as i64 <= z_lo {
-                continue;
-            }
             // The x weights (renormalised) times the force, once per point: each tap of a row
             // is then wbc * fa, twelve contiguous values for a whole row of the 4-point stencil.
             let fa: [f64; 12] = std::array::from_fn(|j| (s.w[0][j / 3] * norm) * f[j % 3]);
@@ -719,20 +724,24 @@ impl Window {
         self.cover.clear();
         self.cover.resize(n / d0, (u32::MAX, 0));
         let d1 = self.dims[1];
+        // (Local slices: stores through the window's own vectors made the compiler reload
+        // their pointers at every row.)
+        let (need, cover) = (&mut self.need[..], &mut self.cover[..]);
         for (s, _, _) in &stencils {
             let x = (s.base[0] - lo[0]) as usize;
             let (y, z) = ((s.base[1] - lo[1]) as usize, (s.base[2] - lo[2]) as usize);
+            let (x_lo, x_hi) = (x as u32, (x + s.n) as u32);
             for c in 0..s.n {
                 for b in 0..s.n {
                     let r = y + b + d1 * (z + c);
-                    let cells = &mut self.need[r * d0 + x..r * d0 + x + s.n];
+                    let cells = &mut need[r * d0 + x..r * d0 + x + s.n];
                     // (A fixed-size copy for the 4-point kernel: one store, not a memset call.)
                     match cells.len() {
                         4 => cells.copy_from_slice(&[true; 4]),
                         _ => cells.fill(true),
                     }
-                    let span = &mut self.cover[r];
-                    *span = (span.0.min(x as u32), span.1.max((x + s.n) as u32));
+                    let span = &mut cover[r];
+                    *span = (span.0.min(x_lo), span.1.max(x_hi));
                 }
             }
         }
@@ -1371,8 +1380,43 @@ impl Window {
             self.stencils = stencils;
         }
         let stencils = std::mem::take(&mut self.stencils);
-        let [d0, d1, _] = self.dims;
+        let [d0, d1, d2] = self.dims;
         let plane = d0 * d1;
+        // Which points reach each slab (a counting sort, in vertex order): each slab then
+        // visits its own points, not every point's stencil.
+        let n_slabs = d2.div_ceil(SLAB);
+        let (points, starts) = (&mut self.slab_points, &mut self.slab_starts);
+        starts.clear();
+        starts.resize(n_slabs + 2, 0);
+        let reach = |s: &Stencil| -> (usize, usize) {
+            let z0 = s.base[2] - self.origin[2];
+            let lo = z0.clamp(0, d2 as i64) as usize;
+            let hi = (z0 + s.n as i64).clamp(0, d2 as i64) as usize;
+            if lo < hi {
+                (lo / SLAB, (hi - 1) / SLAB + 1)
+            } else {
+                (0, 0)
+            }
+        };
+        for (s, _, _) in &stencils {
+            let (a, b) = reach(s);
+            for k in a..b {
+                starts[k + 2] += 1;
+            }
+        }
+        for k in 2..starts.len() {
+            starts[k] += starts[k - 1];
+        }
+        points.clear();
+        points.resize(starts[n_slabs + 1], 0);
+        for (v, (s, _, _)) in stencils.iter().enumerate() {
+            let (a, b) = reach(s);
+            for k in a..b {
+                points[starts[k + 1]] = v as u32;
+                starts[k + 1] += 1;
+            }
+        }
+        starts.truncate(n_slabs + 1);
         let slabs = SlabCtx {
             node: &self.node,
             origin: self.origin,
@@ -1380,6 +1424,8 @@ impl Window {
             plane,
             slab: SLAB,
             any_solid: self.any_solid,
+            points: &self.slab_points,
+            starts: &self.slab_starts,
         };
         let node = &self.node;
         let need = &self.need;
@@ -1953,6 +1999,8 @@ mod tests {
                 plane: d0 * d1,
                 slab: 2,
                 any_solid: w.any_solid,
+                points: &w.slab_points,
+                starts: &w.slab_starts,
             };
             let (mut a, mut b) = (vec![[1.0; 3]; 2 * d0 * d1], vec![[2.0; 3]; 2 * d0 * d1]);
             let mut any = false;

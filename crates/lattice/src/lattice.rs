@@ -642,8 +642,9 @@ impl<T: Real> Lattice<T> {
         // just spread, and the velocity lines read after the last step, are still in cache.
         // The order of the rows changes no value (each node's update is independent within a
         // step). In-process A/B on the paper domain (coupled steps alternating with and without
-        // this start, seven runs): the fluid step inside a coupled step 0.14 ms faster on
-        // average (-0.29 to +0.06 ms); the same start on an unforced lattice changes nothing.
+        // this start, ten runs): the fluid step inside a coupled step 0.12 ms faster on average
+        // (-0.29 to +0.06 ms); the same start on an unforced lattice changes nothing, and
+        // splitting the forced rows between the two threads' starts gains nothing more.
         let first = if field {
             self.forced.iter().position(|s| !s.is_empty()).unwrap_or(0) as u32
         } else {

@@ -490,6 +490,11 @@ pub struct Window {
     map_key: Option<([i64; 3], [usize; 3], Geometry)>,
     /// Whether some window cell is solid (else every stencil's wall normalisation is 1).
     any_solid: bool,
+    /// The stencils' first nodes at the last fit (what `need` and `cover` were made of), how
+    /// many stencils cover each cell, and a buffer of touched rows (see `Window::refit_moved`).
+    bases: Vec<[i64; 3]>,
+    count: Vec<u16>,
+    touched: Vec<u32>,
     /// Spreading's points per slab of z planes (see `SlabCtx::points`).
     slab_points: Vec<u32>,
     slab_starts: Vec<usize>,
@@ -695,6 +700,7 @@ impl Window {
         // (Serially: the fit runs beside the membrane forces, which keep the other threads busy.)
         stencils.clear();
         stencils.extend(points.iter().map(|p| (Stencil::new(kernel, *p), 1.0, *p)));
+
         let mut lo = [i64::MAX; 3];
         let mut hi = [i64::MIN; 3];
         for (s, _, _) in &stencils {
@@ -707,6 +713,28 @@ impl Window {
             lo = [0; 3];
             hi = [-1; 3];
         }
+        let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1).max(0) as usize);
+        let same_box = self.kernel == Some(kernel)
+            && self.bases.len() == stencils.len()
+            && matches!(&self.map_key, Some((o, d, g)) if *o == lo && *d == dims && g == geom)
+            && self.origin == lo
+            && self.dims == dims
+            && self.count.len() == self.len();
+        if same_box {
+            // The covered cells depend only on the stencils' first nodes, and a step moves a
+            // node by a small fraction of a spacing: update the cells of the few stencils that
+            // moved to another first node, and the ranges of their rows.
+            self.refit_moved(&stencils);
+            if self.any_solid {
+                stencils
+                    .par_iter_mut()
+                    .for_each(|(s, norm, _)| *norm = self.fluid_norm(s));
+            }
+            self.stencils = stencils;
+            return;
+        }
+        self.bases.clear();
+        self.bases.extend(stencils.iter().map(|(s, _, _)| s.base));
         self.origin = lo;
         self.dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1).max(0) as usize);
         let n = self.len();
@@ -726,7 +754,9 @@ impl Window {
         let d1 = self.dims[1];
         // (Local slices: stores through the window's own vectors made the compiler reload
         // their pointers at every row.)
-        let (need, cover) = (&mut self.need[..], &mut self.cover[..]);
+        self.count.clear();
+        self.count.resize(n, 0);
+        let (need, cover, count) = (&mut self.need[..], &mut self.cover[..], &mut self.count[..]);
         for (s, _, _) in &stencils {
             let x = (s.base[0] - lo[0]) as usize;
             let (y, z) = ((s.base[1] - lo[1]) as usize, (s.base[2] - lo[2]) as usize);
@@ -740,6 +770,9 @@ impl Window {
                         4 => cells.copy_from_slice(&[true; 4]),
                         _ => cells.fill(true),
                     }
+                    for k in &mut count[r * d0 + x..r * d0 + x + s.n] {
+                        *k += 1;
+                    }
                     let span = &mut cover[r];
                     *span = (span.0.min(x_lo), span.1.max(x_hi));
                 }
@@ -752,6 +785,60 @@ impl Window {
         }
         self.stencils = stencils;
         self.kernel = Some(kernel);
+    }
+
+    /// The covered cells and ranges after the points moved within the same box: each stencil
+    /// whose first node changed leaves its old cells (a cell stays covered while another
+    /// stencil covers it: `count`) and covers its new ones; the rows touched get their ranges
+    /// anew.
+    fn refit_moved(&mut self, stencils: &[(Stencil, f64, [f64; 3])]) {
+        let [d0, d1, _] = self.dims;
+        let origin = self.origin;
+        let mut rows = std::mem::take(&mut self.touched);
+        rows.clear();
+        let (need, count) = (&mut self.need[..], &mut self.count[..]);
+        let mut mark = |base: [i64; 3], n: usize, up: bool, rows: &mut Vec<u32>| {
+            let x = (base[0] - origin[0]) as usize;
+            let (y, z) = (
+                (base[1] - origin[1]) as usize,
+                (base[2] - origin[2]) as usize,
+            );
+            for c in 0..n {
+                for b in 0..n {
+                    let r = y + b + d1 * (z + c);
+                    rows.push(r as u32);
+                    for cell in r * d0 + x..r * d0 + x + n {
+                        if up {
+                            count[cell] += 1;
+                        } else {
+                            count[cell] -= 1;
+                        }
+                        need[cell] = count[cell] > 0;
+                    }
+                }
+            }
+        };
+        for ((s, _, _), old) in stencils.iter().zip(self.bases.iter_mut()) {
+            if *old != s.base {
+                mark(*old, s.n, false, &mut rows);
+                mark(s.base, s.n, true, &mut rows);
+                *old = s.base;
+            }
+        }
+        rows.sort_unstable();
+        rows.dedup();
+        for &r in &rows {
+            let r = r as usize;
+            let cells = &self.need[r * d0..(r + 1) * d0];
+            self.cover[r] = match (
+                cells.iter().position(|&b| b),
+                cells.iter().rposition(|&b| b),
+            ) {
+                (Some(lo), Some(hi)) => (lo as u32, hi as u32 + 1),
+                _ => (u32::MAX, 0),
+            };
+        }
+        self.touched = rows;
     }
 
     /// Asks for the lines of `v` (SoA, components `stride` apart) that window row `r`'s covered
@@ -1698,6 +1785,68 @@ mod tests {
             w.vel[cell] = u(p);
         }
         w
+    }
+
+    #[test]
+    fn refitting_after_small_moves_equals_a_fresh_fit() {
+        // A window refitted as its points creep (within the same box the covered cells are
+        // updated for the few stencils whose first node changed; now and then the box changes
+        // and they are rebuilt) must hold what a fresh window fitted at the same points holds:
+        // box, covered cells and ranges, stencils and their wall normalisation. Next to the
+        // neck walls (normalisation below one) and in a periodic box.
+        for duct in [Duct::Square, Duct::Periodic] {
+            let mut g = GeometryConfig::plain(24, 20, 20, duct);
+            if duct == Duct::Square {
+                g.neck = squeeze_lattice::NeckKind::Finite;
+                g.neck_radius = Some(5.5);
+                g.neck_length = Some(8);
+            }
+            let fluid = Fluid::from_config(&g.resolve().unwrap(), &FluidConfig::default()).unwrap();
+            let mut s = 31;
+            let mut pts = cloud(&mut s, 120, 4.0, 12.0);
+            let drift = cloud(&mut s, 120, -0.03, 0.06);
+            let mut w = Window::default();
+            let (mut kept, mut rebuilt) = (0, 0);
+            for step in 0..40 {
+                let (before, moved) = (
+                    (w.origin, w.dims),
+                    w.bases
+                        .iter()
+                        .zip(&pts)
+                        .any(|(b, p)| Stencil::new(Kernel::Peskin4, *p).base != *b),
+                );
+                w.fit(Kernel::Peskin4, &pts, fluid.geometry(), fluid.solid_mask());
+                if step > 0 && moved {
+                    if (w.origin, w.dims) == before {
+                        kept += 1;
+                    } else {
+                        rebuilt += 1;
+                    }
+                }
+                let mut fresh = Window::default();
+                fresh.fit(Kernel::Peskin4, &pts, fluid.geometry(), fluid.solid_mask());
+                assert_eq!(
+                    (w.origin, w.dims),
+                    (fresh.origin, fresh.dims),
+                    "step {step}: box"
+                );
+                assert_eq!(w.need, fresh.need, "step {step}: covered cells");
+                assert_eq!(w.cover, fresh.cover, "step {step}: covered ranges");
+                for ((a, na, pa), (b, nb, pb)) in w.stencils.iter().zip(&fresh.stencils) {
+                    assert_eq!((a.base, a.w, pa), (b.base, b.w, pb), "step {step}: stencil");
+                    assert_eq!(na.to_bits(), nb.to_bits(), "step {step}: normalisation");
+                }
+                for (p, d) in pts.iter_mut().zip(&drift) {
+                    for a in 0..3 {
+                        p[a] += d[a];
+                    }
+                }
+            }
+            assert!(
+                kept > 0 && rebuilt > 0,
+                "{duct:?}: kept {kept}, rebuilt {rebuilt}"
+            );
+        }
     }
 
     fn cloud(seed: &mut u64, n: usize, lo: f64, span: f64) -> Vec<[f64; 3]> {

@@ -591,6 +591,16 @@ fn avx() -> bool {
     std::arch::is_x86_feature_detected!("avx")
 }
 
+/// The cells `lo..hi` of window row `r` that hold its covered cells, from the rows' ranges
+/// (`Window::cover`; empty if none).
+#[inline]
+fn covered_range(cover: &[(u32, u32)], r: usize) -> (usize, usize) {
+    match cover.get(r) {
+        Some(&(lo, hi)) if lo < hi => (lo as usize, hi as usize),
+        _ => (0, 0),
+    }
+}
+
 /// Where window rows go in the lattice: its force field and per-row forced spans (borrowed
 /// exclusively for `'a`).
 struct RowSink<'a, T> {
@@ -700,7 +710,6 @@ impl Window {
         // (Serially: the fit runs beside the membrane forces, which keep the other threads busy.)
         stencils.clear();
         stencils.extend(points.iter().map(|p| (Stencil::new(kernel, *p), 1.0, *p)));
-
         let mut lo = [i64::MAX; 3];
         let mut hi = [i64::MIN; 3];
         for (s, _, _) in &stencils {
@@ -717,8 +726,6 @@ impl Window {
         let same_box = self.kernel == Some(kernel)
             && self.bases.len() == stencils.len()
             && matches!(&self.map_key, Some((o, d, g)) if *o == lo && *d == dims && g == geom)
-            && self.origin == lo
-            && self.dims == dims
             && self.count.len() == self.len();
         if same_box {
             // The covered cells depend only on the stencils' first nodes, and a step moves a
@@ -752,10 +759,10 @@ impl Window {
         self.cover.clear();
         self.cover.resize(n / d0, (u32::MAX, 0));
         let d1 = self.dims[1];
-        // (Local slices: stores through the window's own vectors made the compiler reload
-        // their pointers at every row.)
         self.count.clear();
         self.count.resize(n, 0);
+        // (Local slices: stores through the window's own vectors made the compiler reload
+        // their pointers at every row.)
         let (need, cover, count) = (&mut self.need[..], &mut self.cover[..], &mut self.count[..]);
         for (s, _, _) in &stencils {
             let x = (s.base[0] - lo[0]) as usize;
@@ -1516,10 +1523,7 @@ impl Window {
         };
         let node = &self.node;
         let need = &self.need;
-        let cover = |r: usize| match self.cover.get(r) {
-            Some(&(lo, hi)) if lo < hi => (lo as usize, hi as usize),
-            _ => (0, 0),
-        };
+        let cover = |r: usize| covered_range(&self.cover, r);
         self.force
             .par_chunks_mut((SLAB * plane).max(1))
             .enumerate()
@@ -1647,10 +1651,7 @@ impl Window {
     /// The cells `lo..hi` of window row `r` that hold its covered cells (empty if none).
     #[inline]
     fn covered_range(&self, r: usize) -> (usize, usize) {
-        match self.cover.get(r) {
-            Some(&(lo, hi)) if lo < hi => (lo as usize, hi as usize),
-            _ => (0, 0),
-        }
+        covered_range(&self.cover, r)
     }
 
     /// Whether a window cell is solid.

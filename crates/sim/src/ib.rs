@@ -1788,6 +1788,18 @@ mod tests {
         w
     }
 
+    /// A 24 x 20 x 20 fluid: the square duct with a short neck (walls inside a window), or a
+    /// periodic box.
+    fn small_fluid(duct: Duct) -> Fluid {
+        let mut g = GeometryConfig::plain(24, 20, 20, duct);
+        if duct == Duct::Square {
+            g.neck = squeeze_lattice::NeckKind::Finite;
+            g.neck_radius = Some(5.5);
+            g.neck_length = Some(8);
+        }
+        Fluid::from_config(&g.resolve().unwrap(), &FluidConfig::default()).unwrap()
+    }
+
     #[test]
     fn refitting_after_small_moves_equals_a_fresh_fit() {
         // A window refitted as its points creep (within the same box the covered cells are
@@ -1796,13 +1808,7 @@ mod tests {
         // box, covered cells and ranges, stencils and their wall normalisation. Next to the
         // neck walls (normalisation below one) and in a periodic box.
         for duct in [Duct::Square, Duct::Periodic] {
-            let mut g = GeometryConfig::plain(24, 20, 20, duct);
-            if duct == Duct::Square {
-                g.neck = squeeze_lattice::NeckKind::Finite;
-                g.neck_radius = Some(5.5);
-                g.neck_length = Some(8);
-            }
-            let fluid = Fluid::from_config(&g.resolve().unwrap(), &FluidConfig::default()).unwrap();
+            let fluid = small_fluid(duct);
             let mut s = 31;
             let mut pts = cloud(&mut s, 120, 4.0, 12.0);
             let drift = cloud(&mut s, 120, -0.03, 0.06);
@@ -2120,13 +2126,7 @@ mod tests {
         }
         // A duct with a neck (masked rows) and a periodic box (whole rows).
         for duct in [Duct::Square, Duct::Periodic] {
-            let mut g = GeometryConfig::plain(24, 20, 20, duct);
-            if duct == Duct::Square {
-                g.neck = squeeze_lattice::NeckKind::Finite;
-                g.neck_radius = Some(5.5);
-                g.neck_length = Some(8);
-            }
-            let fluid = Fluid::from_config(&g.resolve().unwrap(), &FluidConfig::default()).unwrap();
+            let fluid = small_fluid(duct);
             let mut s = 23;
             let pts = cloud(&mut s, 200, 1.3, 16.0);
             let forces = cloud(&mut s, 200, -1.0, 2.0);

@@ -580,7 +580,59 @@ impl SlabCtx<'_> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     unsafe fn accumulate_avx(&self, k: usize, chunk: &mut [[f64; 3]], points: Points<'_>) {
+        let four = points.0.first().is_some_and(|(s, _, _)| s.n == 4);
+        if four && !self.any_solid {
+            return self.accumulate_4_avx(k, chunk, points);
+        }
         self.accumulate(k, chunk, points)
+    }
+
+    /// [`SlabCtx::accumulate`] for 4-point stencils (all of a window's stencils are of one
+    /// kernel) without solid cells, in AVX registers: a stencil row's twelve contiguous values
+    /// are three registers, `g + wbc * fa` with a separate multiply and add, point after point
+    /// as in the scalar loop, so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn accumulate_4_avx(
+        &self,
+        k: usize,
+        chunk: &mut [[f64; 3]],
+        (stencils, forces): Points<'_>,
+    ) {
+        use std::arch::x86_64::{
+            _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd,
+        };
+        let (origin, d0, plane, slab) = (self.origin, self.d0, self.plane, self.slab);
+        chunk.iter_mut().for_each(|f| *f = [0.0; 3]);
+        let (z_lo, z_hi) = ((k * slab) as i64, ((k + 1) * slab) as i64);
+        let first = k * slab * plane;
+        for &v in &self.points[self.starts[k]..self.starts[k + 1]] {
+            let ((s, norm, _), f) = (&stencils[v as usize], &forces[v as usize]);
+            let z0 = s.base[2] - origin[2];
+            let fa: [f64; 12] = std::array::from_fn(|j| (s.w[0][j / 3] * norm) * f[j % 3]);
+            let fa = [0, 4, 8].map(|j| _mm256_loadu_pd(fa.as_ptr().add(j)));
+            let base = ((s.base[0] - origin[0]) as usize + d0 * (s.base[1] - origin[1]) as usize)
+                .wrapping_add(plane.wrapping_mul(z0 as usize));
+            for c in 0..4 {
+                let zc = z0 + c as i64;
+                if zc < z_lo || zc >= z_hi {
+                    continue;
+                }
+                for b in 0..4 {
+                    let wbc = _mm256_set1_pd(s.w[1][b] * s.w[2][c]);
+                    let row = base.wrapping_add(b * d0 + c * plane) - first;
+                    let g = chunk[row..row + 4].as_mut_ptr() as *mut f64;
+                    for (j, fa) in fa.iter().enumerate() {
+                        // SAFETY: the row's four cells lie in `chunk` (sliced above).
+                        let p = g.add(4 * j);
+                        _mm256_storeu_pd(
+                            p,
+                            _mm256_add_pd(_mm256_loadu_pd(p), _mm256_mul_pd(wbc, *fa)),
+                        );
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -1320,7 +1372,55 @@ impl Window {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     unsafe fn interpolate_one_avx(&self, kernel: Kernel, k: usize, p: [f64; 3]) -> [f64; 3] {
+        // The fit's stencil, by reference (the common case: no copy of it).
+        if let Some((s, norm, q)) = self.stencils.get(k) {
+            if *q == p && self.kernel == Some(kernel) && s.n == 4 && !self.any_solid {
+                return self.interpolate_4_avx(s, *norm);
+            }
+        }
         self.interpolate_body(kernel, k, p)
+    }
+
+    /// [`Window::interpolate_body`] for a 4-point stencil without solid cells, in AVX
+    /// registers: each stencil row's twelve contiguous values (four cells, three components)
+    /// are three registers, multiplied by the row's weight and added (no FMA), in the same
+    /// order as the scalar sums, so the same bits. (Left to itself the compiler interleaved
+    /// the rows in scalar operations.)
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn interpolate_4_avx(&self, s: &Stencil, norm: f64) -> [f64; 3] {
+        use std::arch::x86_64::{
+            _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd,
+            _mm256_storeu_pd,
+        };
+        let (d0, plane) = (self.dims[0], self.dims[0] * self.dims[1]);
+        let first = self.cell(s.base);
+        // One bounds check for the whole stencil.
+        let vel = &self.vel[first..first + 3 * plane + 3 * d0 + 4];
+        let ptr = vel.as_ptr() as *const f64;
+        let mut acc = [_mm256_setzero_pd(); 3];
+        for c in 0..4 {
+            for b in 0..4 {
+                let wbc = _mm256_set1_pd(s.w[1][b] * s.w[2][c]);
+                // SAFETY: the row's four cells lie in `vel` (checked above).
+                let p = ptr.add(3 * (b * d0 + c * plane));
+                for (j, acc) in acc.iter_mut().enumerate() {
+                    *acc = _mm256_add_pd(*acc, _mm256_mul_pd(wbc, _mm256_loadu_pd(p.add(4 * j))));
+                }
+            }
+        }
+        let mut sums = [0.0f64; 12];
+        for (j, acc) in acc.iter().enumerate() {
+            _mm256_storeu_pd(sums.as_mut_ptr().add(4 * j), *acc);
+        }
+        let mut u = [0.0; 3];
+        for a in 0..4 {
+            let wa = s.w[0][a] * norm;
+            for e in 0..3 {
+                u[e] += wa * sums[3 * a + e];
+            }
+        }
+        u
     }
 
     #[inline(always)]
@@ -1672,6 +1772,9 @@ impl Window {
             if lo < 0 || lo + 1 >= self.dims[a] as i64 {
                 return false;
             }
+        }
+        if !self.any_solid {
+            return true;
         }
         let row = self.cell(b);
         let (d0, plane) = (self.dims[0], self.dims[0] * self.dims[1]);

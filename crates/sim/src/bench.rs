@@ -57,7 +57,8 @@ pub struct Overhead {
 /// Times bare fluid steps, bare steps with the (zero) force field enabled, coupled steps on
 /// `geometry` with the capsule `container`, and the coupled run's own lattice stepped without
 /// its forces, interleaved two timed steps (one AA cycle) at a time, each after two untimed
-/// steps of the same kind, so that all see the same machine: `repeats` rounds of `steps`
+/// steps of the same kind and in an order rotated from cycle to cycle, so that all see the
+/// same machine: `repeats` rounds of `steps`
 /// cycles each, and the median cycle of each kind is reported (per step). Interleaving this
 /// finely keeps the ratio stable on a machine whose speed drifts from second to second.
 pub fn coupled_overhead(
@@ -84,38 +85,53 @@ pub fn coupled_overhead(
     // All three on a pool thread (as `Coupled::step` runs itself), so that neither side pays
     // for handing its parallel sweeps to the pool from outside.
     rayon::scope(|_| -> Result<(), SimError> {
-        for _ in 0..cycles {
-            // Each kind of step is timed after two untimed steps of its own: the first steps
-            // on a lattice after another lattice's are slower (its lines and pages are no
-            // longer cached), which a real run never sees.
-            bare.run(2);
-            let s = Instant::now();
-            bare.run(2);
-            t[0].push(s.elapsed().as_secs_f64() / 2.0);
-            field.run(2);
-            let s = Instant::now();
-            field.run(2);
-            t[1].push(s.elapsed().as_secs_f64() / 2.0);
-            sim.step()?;
-            sim.step()?;
-            let fluid_before = sim.times.fluid;
-            let s = Instant::now();
-            sim.step()?;
-            sim.step()?;
-            t[2].push(s.elapsed().as_secs_f64() / 2.0);
-            t[4].push((sim.times.fluid - fluid_before) / 2.0);
-            // The coupled run's lattice alone: its forced spans set aside (the kernel then
-            // ignores the field), steps, spans restored. The fluid runs four steps ahead of
-            // the membrane, which changes nothing for the timing.
-            let spans = forced_spans(&mut sim.fluid);
-            saved.clear();
-            saved.extend_from_slice(spans);
-            spans.fill(ForcedSpan::NONE);
-            sim.fluid.run(2);
-            let s = Instant::now();
-            sim.fluid.run(2);
-            t[3].push(s.elapsed().as_secs_f64() / 2.0);
-            forced_spans(&mut sim.fluid).copy_from_slice(&saved);
+        for cycle in 0..cycles {
+            // The four kinds in turn, the order rotated by one kind per cycle, so that none is
+            // always timed at the same point of the cycle (after the same other kind).
+            for kind in (0..4).map(|k| (k + cycle) % 4) {
+                match kind {
+                    // Each kind of step is timed after two untimed steps of its own: the first
+                    // steps on a lattice after another lattice's are slower (its lines and pages
+                    // are no longer cached), which a real run never sees.
+                    0 => {
+                        bare.run(2);
+                        let s = Instant::now();
+                        bare.run(2);
+                        t[0].push(s.elapsed().as_secs_f64() / 2.0);
+                    }
+                    1 => {
+                        field.run(2);
+                        let s = Instant::now();
+                        field.run(2);
+                        t[1].push(s.elapsed().as_secs_f64() / 2.0);
+                    }
+                    2 => {
+                        sim.step()?;
+                        sim.step()?;
+                        let fluid_before = sim.times.fluid;
+                        let s = Instant::now();
+                        sim.step()?;
+                        sim.step()?;
+                        t[2].push(s.elapsed().as_secs_f64() / 2.0);
+                        t[4].push((sim.times.fluid - fluid_before) / 2.0);
+                    }
+                    _ => {
+                        // The coupled run's lattice alone: its forced spans set aside (the
+                        // kernel then ignores the field), steps, spans restored. The fluid runs
+                        // four steps ahead of the membrane, which changes nothing for the
+                        // timing.
+                        let spans = forced_spans(&mut sim.fluid);
+                        saved.clear();
+                        saved.extend_from_slice(spans);
+                        spans.fill(ForcedSpan::NONE);
+                        sim.fluid.run(2);
+                        let s = Instant::now();
+                        sim.fluid.run(2);
+                        t[3].push(s.elapsed().as_secs_f64() / 2.0);
+                        forced_spans(&mut sim.fluid).copy_from_slice(&saved);
+                    }
+                }
+            }
         }
         Ok(())
     })?;

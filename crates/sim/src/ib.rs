@@ -507,6 +507,9 @@ pub struct Window {
 
 const SOLID: u32 = u32::MAX;
 
+/// Spreading works in slabs of this many z planes of the window, one task each.
+const SLAB: usize = 2;
+
 /// What spreading one slab of `slab` z planes needs of the window.
 #[derive(Clone, Copy)]
 struct SlabCtx<'a> {
@@ -721,6 +724,77 @@ impl<'a, T: Real> RowSink<'a, T> {
         }
         if lo < hi {
             (*self.forced.add(row)).include(lo, hi);
+        }
+    }
+}
+
+/// An f64 force field and its per-row spans written straight from the spreading slabs (see
+/// `Window::spread_direct`), borrowed exclusively for `'a`.
+#[cfg(target_arch = "x86_64")]
+struct DirectSink<'a> {
+    field: *mut f64,
+    len: usize,
+    forced: *mut ForcedSpan,
+    rows: usize,
+    nx: usize,
+    stride: usize,
+    _borrow: std::marker::PhantomData<(&'a mut [f64], &'a mut [ForcedSpan])>,
+}
+
+// SAFETY: a sink is shared by tasks that write disjoint lattice rows (see
+// `Window::spread_direct`).
+#[cfg(target_arch = "x86_64")]
+unsafe impl Send for DirectSink<'_> {}
+#[cfg(target_arch = "x86_64")]
+unsafe impl Sync for DirectSink<'_> {}
+
+#[cfg(target_arch = "x86_64")]
+impl DirectSink<'_> {
+    /// Sums into the field the share of every point's force that lands in slab `k`, point
+    /// after point in vertex order, as [`SlabCtx::accumulate_4_avx`] sums it into the window
+    /// (the same products and the same order: the field, zero there before, ends with the
+    /// same bits as the window buffer added to it).
+    ///
+    /// # Safety
+    /// AVX must be present; no other thread may write the lattice rows of slab `k`
+    /// meanwhile; every covered window row lies on consecutive nodes of one lattice row.
+    #[target_feature(enable = "avx")]
+    unsafe fn add_slab_avx(&self, k: usize, ctx: &SlabCtx<'_>, (stencils, forces): Points<'_>) {
+        use std::arch::x86_64::{
+            _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd,
+        };
+        let (origin, d0, plane, slab) = (ctx.origin, ctx.d0, ctx.plane, ctx.slab);
+        let (z_lo, z_hi) = ((k * slab) as i64, ((k + 1) * slab) as i64);
+        for &v in &ctx.points[ctx.starts[k]..ctx.starts[k + 1]] {
+            let ((s, norm, _), f) = (&stencils[v as usize], &forces[v as usize]);
+            let z0 = s.base[2] - origin[2];
+            // Per component, the x weights (renormalised) times the force: (w * norm) * f.
+            let w0 = _mm256_mul_pd(_mm256_loadu_pd(s.w[0].as_ptr()), _mm256_set1_pd(*norm));
+            let fa = [0, 1, 2].map(|a| _mm256_mul_pd(w0, _mm256_set1_pd(f[a])));
+            let base = ((s.base[0] - origin[0]) as usize + d0 * (s.base[1] - origin[1]) as usize)
+                .wrapping_add(plane.wrapping_mul(z0 as usize));
+            for c in 0..4 {
+                let zc = z0 + c as i64;
+                if zc < z_lo || zc >= z_hi {
+                    continue;
+                }
+                for b in 0..4 {
+                    let wbc = _mm256_set1_pd(s.w[1][b] * s.w[2][c]);
+                    let n0 = ctx.node[base.wrapping_add(b * d0 + c * plane)] as usize;
+                    assert!(
+                        n0 % self.nx + 4 <= self.nx && 2 * self.stride + n0 + 4 <= self.len,
+                        "stencil row off its lattice row"
+                    );
+                    for (a, fa) in fa.iter().enumerate() {
+                        // SAFETY: in the field (checked above), on this task's rows.
+                        let p = self.field.add(a * self.stride + n0);
+                        _mm256_storeu_pd(
+                            p,
+                            _mm256_add_pd(_mm256_loadu_pd(p), _mm256_mul_pd(wbc, *fa)),
+                        );
+                    }
+                }
+            }
         }
     }
 }
@@ -1535,9 +1609,96 @@ impl Window {
             }
         }
         match fluid {
-            Fluid::F64(l) => go(self, kernel, points, forces, l),
+            Fluid::F64(l) => {
+                #[cfg(target_arch = "x86_64")]
+                if self.direct_ok(kernel, l.geometry()) && !self.stale(kernel, points) {
+                    let (nx, stride) = (l.geometry().nx, l.stride());
+                    let (field, forced) = l.force_field_rows_mut();
+                    return self.spread_direct(kernel, points, forces, field, forced, nx, stride);
+                }
+                go(self, kernel, points, forces, l)
+            }
             Fluid::F32(l) => go(self, kernel, points, forces, l),
         }
+    }
+
+    /// Whether spreading may add straight into an f64 field of geometry `g`
+    /// (`Window::spread_direct`): AVX present, 4-point stencils, no solid cell in the window,
+    /// distinct lattice rows for distinct window rows, and the window inside one period
+    /// along x (so each window row lies on consecutive nodes of one lattice row).
+    #[cfg(target_arch = "x86_64")]
+    fn direct_ok(&self, kernel: Kernel, g: &Geometry) -> bool {
+        let nx = g.nx as i64;
+        let x0 = self.origin[0];
+        avx()
+            && kernel.support() == 4
+            && !self.any_solid
+            && self.rows_are_distinct(g)
+            && x0.div_euclid(nx) == (x0 + self.dims[0] as i64 - 1).div_euclid(nx)
+    }
+
+    /// [`Window::spread_to`] without the window's force buffer: each slab's task sums its
+    /// points' forces straight into the lattice field (zero at those cells, which
+    /// `clear_in` guarantees) and grows its rows' spans over their covered ranges: the same
+    /// field and spans, bit for bit, without zeroing the buffer and copying it over
+    /// (the window's `force` is left as it was). Conditions: `Window::direct_ok`.
+    #[cfg(target_arch = "x86_64")]
+    #[allow(clippy::too_many_arguments)]
+    fn spread_direct(
+        &mut self,
+        kernel: Kernel,
+        points: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        field: &mut [f64],
+        forced: &mut [ForcedSpan],
+        nx: usize,
+        stride: usize,
+    ) {
+        self.slab_lists(kernel, points, false);
+        assert!(
+            field.len() >= 3 * stride,
+            "force field shorter than three components"
+        );
+        let sink = DirectSink {
+            field: field.as_mut_ptr(),
+            len: field.len(),
+            rows: forced.len(),
+            forced: forced.as_mut_ptr(),
+            nx,
+            stride,
+            _borrow: std::marker::PhantomData,
+        };
+        let [d0, d1, d2] = self.dims;
+        let ctx = SlabCtx {
+            node: &self.node,
+            origin: self.origin,
+            d0,
+            plane: d0 * d1,
+            slab: SLAB,
+            any_solid: false,
+            points: &self.slab_points,
+            starts: &self.slab_starts,
+        };
+        let (cover, stencils) = (&self.cover, &self.stencils);
+        (0..d2.div_ceil(SLAB)).into_par_iter().for_each(|k| {
+            // The spans: each covered window row's range, on its lattice row.
+            for r in k * SLAB * d1..((k + 1) * SLAB).min(d2) * d1 {
+                let (lo, hi) = covered_range(cover, r);
+                if lo < hi {
+                    let n = ctx.node[r * d0 + lo] as usize;
+                    let (row, x) = (n / nx, n % nx);
+                    assert!(
+                        row < sink.rows && x + hi - lo <= nx,
+                        "window row off the lattice"
+                    );
+                    // SAFETY: the lattice rows of distinct window rows are distinct (`direct_ok`),
+                    // so no other task touches this span.
+                    unsafe { (*sink.forced.add(row)).include(x, x + hi - lo) };
+                }
+            }
+            // SAFETY: AVX was detected (`direct_ok`); the slab's lattice rows are its own.
+            unsafe { sink.add_slab_avx(k, &ctx, (stencils, forces)) };
+        });
     }
 
     /// Whether distinct window rows map to distinct rows of a lattice of geometry `g`: the map
@@ -1548,21 +1709,20 @@ impl Window {
         mapped_here && !(py && self.dims[1] > g.ny) && !(pz && self.dims[2] > g.nz)
     }
 
-    fn spread_slabs<T: Real>(
-        &mut self,
-        kernel: Kernel,
-        points: &[[f64; 3]],
-        forces: &[[f64; 3]],
-        sink: Option<RowSink<'_, T>>,
-    ) {
-        const SLAB: usize = 2;
-        let fresh = points.len() != self.stencils.len()
+    /// Whether the stencils kept (by the last fit or spread) are not those of `points`.
+    fn stale(&self, kernel: Kernel, points: &[[f64; 3]]) -> bool {
+        points.len() != self.stencils.len()
             || self.kernel != Some(kernel)
             || points
                 .iter()
                 .zip(&self.stencils)
-                .any(|(p, (_, _, q))| p != q);
-        if fresh {
+                .any(|(p, (_, _, q))| p != q)
+    }
+
+    /// Makes the stencils of `points` if those kept are `stale` and sorts the points by the
+    /// slabs of `SLAB` z planes that their stencils reach (`slab_points`, `slab_starts`).
+    fn slab_lists(&mut self, kernel: Kernel, points: &[[f64; 3]], stale: bool) {
+        if stale {
             let mut stencils = std::mem::take(&mut self.stencils);
             points
                 .par_iter()
@@ -1574,8 +1734,7 @@ impl Window {
             self.stencils = stencils;
         }
         let stencils = std::mem::take(&mut self.stencils);
-        let [d0, d1, d2] = self.dims;
-        let plane = d0 * d1;
+        let d2 = self.dims[2];
         // Which points reach each slab (a counting sort, in vertex order): each slab then
         // visits its own points, not every point's stencil.
         let n_slabs = d2.div_ceil(SLAB);
@@ -1611,6 +1770,20 @@ impl Window {
             }
         }
         starts.truncate(n_slabs + 1);
+        self.stencils = stencils;
+    }
+
+    fn spread_slabs<T: Real>(
+        &mut self,
+        kernel: Kernel,
+        points: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        sink: Option<RowSink<'_, T>>,
+    ) {
+        self.slab_lists(kernel, points, self.stale(kernel, points));
+        let stencils = std::mem::take(&mut self.stencils);
+        let [d0, d1, _] = self.dims;
+        let plane = d0 * d1;
         let slabs = SlabCtx {
             node: &self.node,
             origin: self.origin,

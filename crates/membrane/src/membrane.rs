@@ -683,6 +683,11 @@ impl Membrane {
                 energy
             }
             BendingModel::Julicher { .. } | BendingModel::JulicherReference => {
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx") {
+                    // SAFETY: the instruction set was detected at run time.
+                    return unsafe { self.julicher_avx(x, f, ws) };
+                }
                 self.julicher(x, f, ws)
             }
         }
@@ -701,6 +706,20 @@ impl Membrane {
     /// `dtheta/dx_i = -((1 - a1) dtheta/dx_k + (1 - a2) dtheta/dx_l)`,
     /// `dtheta/dx_j = -(a1 dtheta/dx_k + a2 dtheta/dx_l)` with `a1 = (x_k - x_i).e/l^2`,
     /// `a2 = (x_l - x_i).e/l^2`; `dl/dx_j = e/l = -dl/dx_i`; `dA_face/dx_a = n x (x_c - x_b)/(2|n|)`.
+    /// [`Membrane::julicher`] compiled for AVX (three-operand instructions; no FMA, so the
+    /// same roundings and the same bits as the baseline build).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn julicher_avx(
+        &self,
+        x: &[[f64; 3]],
+        f: Option<&mut [[f64; 3]]>,
+        ws: &mut Workspace,
+    ) -> f64 {
+        self.julicher(x, f, ws)
+    }
+
+    #[inline(always)]
     fn julicher(&self, x: &[[f64; 3]], f: Option<&mut [[f64; 3]]>, ws: &mut Workspace) -> f64 {
         let kb = self.moduli.kappa_b;
         ws.ensure_faces(self.faces.len());

@@ -1641,7 +1641,9 @@ impl Window {
     /// points' forces straight into the lattice field (zero at those cells, which
     /// `clear_in` guarantees) and grows its rows' spans over their covered ranges: the same
     /// field and spans, bit for bit, without zeroing the buffer and copying it over
-    /// (the window's `force` is left as it was). Conditions: `Window::direct_ok`.
+    /// (the window's `force` is left as it was). Conditions: `Window::direct_ok`, and the
+    /// kept stencils those of `points` (so that every cell written is a covered one, which
+    /// the next `clear_in` zeroes again).
     #[cfg(target_arch = "x86_64")]
     #[allow(clippy::too_many_arguments)]
     fn spread_direct(

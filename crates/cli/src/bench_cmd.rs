@@ -35,6 +35,11 @@ pub struct CoupledBench {
     /// Rounds; the kinds of step alternate one AA cycle at a time and medians are reported.
     #[arg(long, default_value_t = 10)]
     pub repeats: usize,
+    /// Independent trials, each with freshly allocated lattices (where their memory lands
+    /// moves a lattice's speed by several per cent): one line per trial, then the medians
+    /// and how many trials were within the 10 % target.
+    #[arg(long, default_value_t = 1)]
+    pub trials: usize,
     /// Threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -233,9 +238,15 @@ fn coupled(c: CoupledBench) -> anyhow::Result<()> {
     if c.repeats == 0 || c.repeats > 10_000 {
         anyhow::bail!("--repeats must be in [1, 10000], got {}", c.repeats);
     }
+    if c.trials == 0 || c.trials > 100 {
+        anyhow::bail!("--trials must be in [1, 100], got {}", c.trials);
+    }
     let (geom, fluid, mut container) = squeeze_sim::bench::paper_case(c.radius);
     container.faces = c.faces;
     crate::with_threads(c.threads.unwrap_or(0), || {
+        if c.trials > 1 {
+            return trials(&c, &geom, &fluid, &container);
+        }
         let o =
             squeeze_sim::bench::coupled_overhead(&geom, &fluid, &container, c.steps, c.repeats)?;
         if c.json {
@@ -277,4 +288,63 @@ fn coupled(c: CoupledBench) -> anyhow::Result<()> {
         );
         Ok(())
     })
+}
+
+/// `squeeze bench coupled --trials N`: the benchmark N times over, each with its own lattices.
+fn trials(
+    c: &CoupledBench,
+    geom: &squeeze_lattice::GeometryConfig,
+    fluid: &squeeze_lattice::FluidConfig,
+    container: &squeeze_sim::ContainerConfig,
+) -> anyhow::Result<()> {
+    let mut all = Vec::with_capacity(c.trials);
+    for t in 0..c.trials {
+        let o = squeeze_sim::bench::coupled_overhead(geom, fluid, container, c.steps, c.repeats)?;
+        if !c.json {
+            println!(
+                "trial {}: coupled {:.3} ms, bare {:.3} ms (+{:.1} %), own lattice {:.3} ms (+{:.1} %), coupling {:.3} ms",
+                t + 1,
+                o.coupled_step * 1e3,
+                o.fluid_step * 1e3,
+                100.0 * o.overhead,
+                o.own_fluid_step * 1e3,
+                100.0 * o.own_overhead,
+                o.coupling * 1e3
+            );
+        }
+        all.push(o);
+    }
+    let median = |f: &dyn Fn(&squeeze_sim::bench::Overhead) -> f64| {
+        let mut v: Vec<f64> = all.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    };
+    let (bare, own) = (median(&|o| o.overhead), median(&|o| o.own_overhead));
+    let within = |f: &dyn Fn(&squeeze_sim::bench::Overhead) -> f64| {
+        all.iter().filter(|o| f(o) <= 0.10).count()
+    };
+    let (wb, wo) = (within(&|o| o.overhead), within(&|o| o.own_overhead));
+    if c.json {
+        let v = serde_json::json!({
+            "trials": all,
+            "median_overhead": bare,
+            "median_own_overhead": own,
+            "within_target": wb,
+            "own_within_target": wo,
+        });
+        println!("{v}");
+        return Ok(());
+    }
+    println!(
+        "median over {} trials: +{:.1} % against the bare lattice ({wb} of them within +10 %), +{:.1} % against the own lattice ({wo} within)",
+        c.trials,
+        100.0 * bare,
+        100.0 * own
+    );
+    Ok(())
 }

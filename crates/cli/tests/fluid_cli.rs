@@ -113,6 +113,40 @@ fn bench_reports_json() {
 }
 
 #[test]
+fn coupled_bench_trials_report_each_and_their_medians() {
+    // Three trials of one AA cycle of each kind: three full reports, the medians among their
+    // values, and the counts within the target consistent with them.
+    let r = json_of(&[
+        "bench",
+        "coupled",
+        "--steps",
+        "2",
+        "--repeats",
+        "1",
+        "--radius",
+        "6",
+        "--trials",
+        "3",
+        "--json",
+    ]);
+    let trials = r["trials"].as_array().expect("trials");
+    assert_eq!(trials.len(), 3);
+    for (key, median, within) in [
+        ("overhead", "median_overhead", "within_target"),
+        ("own_overhead", "median_own_overhead", "own_within_target"),
+    ] {
+        let mut v: Vec<f64> = trials.iter().map(|t| t[key].as_f64().unwrap()).collect();
+        v.sort_by(f64::total_cmp);
+        assert_eq!(r[median].as_f64().unwrap(), v[1], "{median}");
+        let n = v.iter().filter(|&&x| x <= 0.10).count();
+        assert_eq!(r[within].as_u64().unwrap(), n as u64, "{within}");
+    }
+    assert!(trials
+        .iter()
+        .all(|t| t["fluid_step"].as_f64().unwrap() > 0.0));
+}
+
+#[test]
 fn coupled_bench_reports_json_and_rejects_bad_input() {
     // Two rounds of one AA cycle of each kind on the paper domain: every time positive and
     // the ratios consistent with them.
@@ -142,6 +176,7 @@ fn coupled_bench_reports_json_and_rejects_bad_input() {
         (&["--radius", "40"][..], "radius"),
         (&["--faces", "1000"][..], "faces"),
         (&["--steps", "0"][..], "--steps"),
+        (&["--trials", "0"][..], "--trials"),
     ] {
         let bad = squeeze()
             .args(["bench", "coupled"])

@@ -590,6 +590,29 @@ impl SlabCtx<'_> {
         self.accumulate(k, chunk, points)
     }
 
+    /// Calls `row(cell, wbc)` for each row of the 4-point stencil `s` that lies in slab `k`:
+    /// the window cell of the row's first node and the row's weight `w_y[b] w_z[c]`, with c
+    /// outer and b inner (the order of every sum over the rows).
+    #[inline(always)]
+    fn rows_4_in_slab(&self, k: usize, s: &Stencil, mut row: impl FnMut(usize, f64)) {
+        let (origin, d0, plane, slab) = (self.origin, self.d0, self.plane, self.slab);
+        let (z_lo, z_hi) = ((k * slab) as i64, ((k + 1) * slab) as i64);
+        let z0 = s.base[2] - origin[2];
+        // (Wrapping: a stencil reaching below the window has z0 < 0; its planes outside the
+        // slab are skipped, those inside come out right.)
+        let base = ((s.base[0] - origin[0]) as usize + d0 * (s.base[1] - origin[1]) as usize)
+            .wrapping_add(plane.wrapping_mul(z0 as usize));
+        for c in 0..4 {
+            let zc = z0 + c as i64;
+            if zc < z_lo || zc >= z_hi {
+                continue;
+            }
+            for b in 0..4 {
+                row(base.wrapping_add(b * d0 + c * plane), s.w[1][b] * s.w[2][c]);
+            }
+        }
+    }
+
     /// [`SlabCtx::accumulate`] for 4-point stencils (all of a window's stencils are of one
     /// kernel) without solid cells, in AVX registers: a stencil row's twelve contiguous values
     /// are three registers, `g + wbc * fa` with a separate multiply and add, point after point
@@ -605,36 +628,24 @@ impl SlabCtx<'_> {
         use std::arch::x86_64::{
             _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd,
         };
-        let (origin, d0, plane, slab) = (self.origin, self.d0, self.plane, self.slab);
         chunk.iter_mut().for_each(|f| *f = [0.0; 3]);
-        let (z_lo, z_hi) = ((k * slab) as i64, ((k + 1) * slab) as i64);
-        let first = k * slab * plane;
+        let first = k * self.slab * self.plane;
         for &v in &self.points[self.starts[k]..self.starts[k + 1]] {
             let ((s, norm, _), f) = (&stencils[v as usize], &forces[v as usize]);
-            let z0 = s.base[2] - origin[2];
             let fa: [f64; 12] = std::array::from_fn(|j| (s.w[0][j / 3] * norm) * f[j % 3]);
             let fa = [0, 4, 8].map(|j| _mm256_loadu_pd(fa.as_ptr().add(j)));
-            let base = ((s.base[0] - origin[0]) as usize + d0 * (s.base[1] - origin[1]) as usize)
-                .wrapping_add(plane.wrapping_mul(z0 as usize));
-            for c in 0..4 {
-                let zc = z0 + c as i64;
-                if zc < z_lo || zc >= z_hi {
-                    continue;
+            self.rows_4_in_slab(k, s, |cell, wbc| {
+                let wbc = _mm256_set1_pd(wbc);
+                let g = chunk[cell - first..cell - first + 4].as_mut_ptr() as *mut f64;
+                for (j, fa) in fa.iter().enumerate() {
+                    // SAFETY: the row's four cells lie in `chunk` (sliced above).
+                    let p = g.add(4 * j);
+                    _mm256_storeu_pd(
+                        p,
+                        _mm256_add_pd(_mm256_loadu_pd(p), _mm256_mul_pd(wbc, *fa)),
+                    );
                 }
-                for b in 0..4 {
-                    let wbc = _mm256_set1_pd(s.w[1][b] * s.w[2][c]);
-                    let row = base.wrapping_add(b * d0 + c * plane) - first;
-                    let g = chunk[row..row + 4].as_mut_ptr() as *mut f64;
-                    for (j, fa) in fa.iter().enumerate() {
-                        // SAFETY: the row's four cells lie in `chunk` (sliced above).
-                        let p = g.add(4 * j);
-                        _mm256_storeu_pd(
-                            p,
-                            _mm256_add_pd(_mm256_loadu_pd(p), _mm256_mul_pd(wbc, *fa)),
-                        );
-                    }
-                }
-            }
+            });
         }
     }
 }
@@ -763,38 +774,27 @@ impl DirectSink<'_> {
         use std::arch::x86_64::{
             _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd,
         };
-        let (origin, d0, plane, slab) = (ctx.origin, ctx.d0, ctx.plane, ctx.slab);
-        let (z_lo, z_hi) = ((k * slab) as i64, ((k + 1) * slab) as i64);
         for &v in &ctx.points[ctx.starts[k]..ctx.starts[k + 1]] {
             let ((s, norm, _), f) = (&stencils[v as usize], &forces[v as usize]);
-            let z0 = s.base[2] - origin[2];
             // Per component, the x weights (renormalised) times the force: (w * norm) * f.
             let w0 = _mm256_mul_pd(_mm256_loadu_pd(s.w[0].as_ptr()), _mm256_set1_pd(*norm));
             let fa = [0, 1, 2].map(|a| _mm256_mul_pd(w0, _mm256_set1_pd(f[a])));
-            let base = ((s.base[0] - origin[0]) as usize + d0 * (s.base[1] - origin[1]) as usize)
-                .wrapping_add(plane.wrapping_mul(z0 as usize));
-            for c in 0..4 {
-                let zc = z0 + c as i64;
-                if zc < z_lo || zc >= z_hi {
-                    continue;
-                }
-                for b in 0..4 {
-                    let wbc = _mm256_set1_pd(s.w[1][b] * s.w[2][c]);
-                    let n0 = ctx.node[base.wrapping_add(b * d0 + c * plane)] as usize;
-                    assert!(
-                        n0 % self.nx + 4 <= self.nx && 2 * self.stride + n0 + 4 <= self.len,
-                        "stencil row off its lattice row"
+            ctx.rows_4_in_slab(k, s, |cell, wbc| {
+                let wbc = _mm256_set1_pd(wbc);
+                let n0 = ctx.node[cell] as usize;
+                assert!(
+                    n0 % self.nx + 4 <= self.nx && 2 * self.stride + n0 + 4 <= self.len,
+                    "stencil row off its lattice row"
+                );
+                for (a, fa) in fa.iter().enumerate() {
+                    // SAFETY: in the field (checked above), on this task's rows.
+                    let p = self.field.add(a * self.stride + n0);
+                    _mm256_storeu_pd(
+                        p,
+                        _mm256_add_pd(_mm256_loadu_pd(p), _mm256_mul_pd(wbc, *fa)),
                     );
-                    for (a, fa) in fa.iter().enumerate() {
-                        // SAFETY: in the field (checked above), on this task's rows.
-                        let p = self.field.add(a * self.stride + n0);
-                        _mm256_storeu_pd(
-                            p,
-                            _mm256_add_pd(_mm256_loadu_pd(p), _mm256_mul_pd(wbc, *fa)),
-                        );
-                    }
                 }
-            }
+            });
         }
     }
 }

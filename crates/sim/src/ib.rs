@@ -782,9 +782,15 @@ impl DirectSink<'_> {
             ctx.rows_4_in_slab(k, s, |cell, wbc| {
                 let wbc = _mm256_set1_pd(wbc);
                 let n0 = ctx.node[cell] as usize;
-                assert!(
-                    n0 % self.nx + 4 <= self.nx && 2 * self.stride + n0 + 4 <= self.len,
+                // (The row's four nodes are consecutive on one lattice row: the window holds
+                // no solid cell and lies within one x period, `Window::direct_ok`.)
+                debug_assert!(
+                    n0 % self.nx + 4 <= self.nx,
                     "stencil row off its lattice row"
+                );
+                assert!(
+                    2 * self.stride + n0 + 4 <= self.len,
+                    "stencil row off the field"
                 );
                 for (a, fa) in fa.iter().enumerate() {
                     // SAFETY: in the field (checked above), on this task's rows.

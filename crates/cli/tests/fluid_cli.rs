@@ -112,23 +112,21 @@ fn bench_reports_json() {
     assert_eq!(bad.status.code(), Some(2));
 }
 
+/// `squeeze bench coupled --json` on the paper domain with R0 = 6, one AA cycle per round,
+/// and `extra` arguments.
+fn coupled_bench_json(extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "bench", "coupled", "--steps", "2", "--radius", "6", "--json",
+    ];
+    args.extend_from_slice(extra);
+    json_of(&args)
+}
+
 #[test]
 fn coupled_bench_trials_report_each_and_their_medians() {
     // Three trials of one AA cycle of each kind: three full reports, the medians among their
     // values, and the counts within the target consistent with them.
-    let r = json_of(&[
-        "bench",
-        "coupled",
-        "--steps",
-        "2",
-        "--repeats",
-        "1",
-        "--radius",
-        "6",
-        "--trials",
-        "3",
-        "--json",
-    ]);
+    let r = coupled_bench_json(&["--repeats", "1", "--trials", "3"]);
     let trials = r["trials"].as_array().expect("trials");
     assert_eq!(trials.len(), 3);
     for (key, median, within) in [
@@ -150,17 +148,7 @@ fn coupled_bench_trials_report_each_and_their_medians() {
 fn coupled_bench_reports_json_and_rejects_bad_input() {
     // Two rounds of one AA cycle of each kind on the paper domain: every time positive and
     // the ratios consistent with them.
-    let r = json_of(&[
-        "bench",
-        "coupled",
-        "--steps",
-        "2",
-        "--repeats",
-        "2",
-        "--radius",
-        "6",
-        "--json",
-    ]);
+    let r = coupled_bench_json(&["--repeats", "2"]);
     let get = |k: &str| {
         r[k].as_f64()
             .unwrap_or_else(|| panic!("{k} missing in {r}"))

@@ -1677,16 +1677,7 @@ impl Window {
             _borrow: std::marker::PhantomData,
         };
         let [d0, d1, d2] = self.dims;
-        let ctx = SlabCtx {
-            node: &self.node,
-            origin: self.origin,
-            d0,
-            plane: d0 * d1,
-            slab: SLAB,
-            any_solid: false,
-            points: &self.slab_points,
-            starts: &self.slab_starts,
-        };
+        let ctx = self.slab_ctx();
         let (cover, stencils) = (&self.cover, &self.stencils);
         (0..d2.div_ceil(SLAB)).into_par_iter().for_each(|k| {
             // The spans: each covered window row's range, on its lattice row.
@@ -1715,6 +1706,21 @@ impl Window {
         let (py, pz) = g.periodic_yz();
         let mapped_here = matches!(&self.map_key, Some((_, _, m)) if m == g);
         mapped_here && !(py && self.dims[1] > g.ny) && !(pz && self.dims[2] > g.nz)
+    }
+
+    /// What spreading one slab needs of the window (after `Window::slab_lists`).
+    fn slab_ctx(&self) -> SlabCtx<'_> {
+        let [d0, d1, _] = self.dims;
+        SlabCtx {
+            node: &self.node,
+            origin: self.origin,
+            d0,
+            plane: d0 * d1,
+            slab: SLAB,
+            any_solid: self.any_solid,
+            points: &self.slab_points,
+            starts: &self.slab_starts,
+        }
     }
 
     /// Whether the stencils kept (by the last fit or spread) are not those of `points`.
@@ -1790,22 +1796,15 @@ impl Window {
     ) {
         self.slab_lists(kernel, points, self.stale(kernel, points));
         let stencils = std::mem::take(&mut self.stencils);
+        // (Taken out for the parallel loop, which borrows the rest of the window.)
+        let mut force = std::mem::take(&mut self.force);
         let [d0, d1, _] = self.dims;
         let plane = d0 * d1;
-        let slabs = SlabCtx {
-            node: &self.node,
-            origin: self.origin,
-            d0,
-            plane,
-            slab: SLAB,
-            any_solid: self.any_solid,
-            points: &self.slab_points,
-            starts: &self.slab_starts,
-        };
+        let slabs = self.slab_ctx();
         let node = &self.node;
         let need = &self.need;
         let cover = |r: usize| covered_range(&self.cover, r);
-        self.force
+        force
             .par_chunks_mut((SLAB * plane).max(1))
             .enumerate()
             .for_each(|(k, chunk)| {
@@ -1836,6 +1835,7 @@ impl Window {
                     }
                 }
             });
+        self.force = force;
         self.stencils = stencils;
     }
 
@@ -2426,16 +2426,7 @@ mod tests {
             }
             w.spread(Kernel::Peskin4, &pts, &forces);
             let [d0, d1, d2] = w.dims;
-            let ctx = SlabCtx {
-                node: &w.node,
-                origin: w.origin,
-                d0,
-                plane: d0 * d1,
-                slab: 2,
-                any_solid: w.any_solid,
-                points: &w.slab_points,
-                starts: &w.slab_starts,
-            };
+            let ctx = w.slab_ctx();
             let (mut a, mut b) = (vec![[1.0; 3]; 2 * d0 * d1], vec![[2.0; 3]; 2 * d0 * d1]);
             let mut any = false;
             for k in 0..d2 / 2 {

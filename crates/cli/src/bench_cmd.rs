@@ -37,7 +37,9 @@ pub struct CoupledBench {
     pub repeats: usize,
     /// Independent trials, each with freshly allocated lattices (where their memory lands
     /// moves a lattice's speed by several per cent): one line per trial, then the medians
-    /// and how many trials were within the 10 % target.
+    /// and how many trials were within the 10 % target (with --json: `trials`, the list of
+    /// reports, and `median_overhead`, `median_own_overhead`, `within_target`,
+    /// `own_within_target`).
     #[arg(long, default_value_t = 1)]
     pub trials: usize,
     /// Threads (default: all cores).

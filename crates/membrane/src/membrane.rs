@@ -906,7 +906,7 @@ fn add_area_gradient(x: &[[f64; 3]], face: &[u32; 3], s: f64, f: &mut [[f64; 3]]
 }
 
 /// [`add_area_gradient`] given the face's normal `n = (b - a) × (c - a)` and `1/|n|`.
-#[inline]
+#[inline(always)]
 fn add_area_gradient_with(
     x: &[[f64; 3]],
     face: &[u32; 3],

@@ -282,6 +282,7 @@ fn coupled(c: CoupledBench) -> anyhow::Result<()> {
             ms(p.advect),
             ms(o.coupled_fluid_step)
         );
+        println!("  {}", cache_state(&o));
         let verdict = |x: f64| if x <= 0.10 { "within" } else { "above" };
         println!(
             "  target +10 %: {} against the bare lattice, {} against the own lattice",
@@ -299,7 +300,7 @@ fn trials(
     fluid: &squeeze_lattice::FluidConfig,
     container: &squeeze_sim::ContainerConfig,
 ) -> anyhow::Result<()> {
-    let mut all = Vec::with_capacity(c.trials);
+    let mut all: Vec<squeeze_sim::bench::Overhead> = Vec::with_capacity(c.trials);
     for t in 0..c.trials {
         let o = squeeze_sim::bench::coupled_overhead(geom, fluid, container, c.steps, c.repeats)?;
         if !c.json {
@@ -313,31 +314,37 @@ fn trials(
                 100.0 * o.own_overhead,
                 o.coupling * 1e3
             );
+            println!("  {}", cache_state(&o));
         }
         all.push(o);
     }
-    let median = |f: &dyn Fn(&squeeze_sim::bench::Overhead) -> f64| {
-        let mut v: Vec<f64> = all.iter().map(f).collect();
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            0.5 * (v[n / 2 - 1] + v[n / 2])
-        }
-    };
+    let median = |f: &dyn Fn(&squeeze_sim::bench::Overhead) -> f64| median_of(all.iter().map(f));
     let (bare, own) = (median(&|o| o.overhead), median(&|o| o.own_overhead));
     let within = |f: &dyn Fn(&squeeze_sim::bench::Overhead) -> f64| {
         all.iter().filter(|o| f(o) <= 0.10).count()
     };
     let (wb, wo) = (within(&|o| o.overhead), within(&|o| o.own_overhead));
+    // The same against the bare lattice, split by where the two threads sat.
+    let by_state = [Some(true), Some(false), None].map(|state| {
+        let v: Vec<f64> = all
+            .iter()
+            .filter(|o| o.shared_cache() == state)
+            .map(|o| o.overhead)
+            .collect();
+        let within = v.iter().filter(|&&x| x <= 0.10).count();
+        (v.len(), within, median_of(v.into_iter()))
+    });
     if c.json {
+        let state = |(n, w, m): (usize, usize, f64)| serde_json::json!({"trials": n, "within_target": w, "median_overhead": if n > 0 { Some(m) } else { None }});
         let v = serde_json::json!({
             "trials": all,
             "median_overhead": bare,
             "median_own_overhead": own,
             "within_target": wb,
             "own_within_target": wo,
+            "shared_cache": state(by_state[0]),
+            "across_dies": state(by_state[1]),
+            "unclassified": state(by_state[2]),
         });
         println!("{v}");
         return Ok(());
@@ -348,5 +355,48 @@ fn trials(
         100.0 * bare,
         100.0 * own
     );
+    for ((n, w, m), what) in by_state.into_iter().zip([
+        "threads sharing a last-level cache",
+        "threads on different dies",
+        "cache sharing unknown or changed during the trial",
+    ]) {
+        if n > 0 {
+            println!(
+                "  {what}: {n} trials, median +{:.1} % against the bare lattice ({w} within +10 %)",
+                100.0 * m
+            );
+        }
+    }
     Ok(())
+}
+
+/// Median of a sequence (the mean of the middle two for an even count; NaN if empty).
+fn median_of(values: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = values.collect();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    match n {
+        0 => f64::NAN,
+        _ if n % 2 == 1 => v[n / 2],
+        _ => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// One line on where the benchmark's two threads sat: the coupling's phases pass data between
+/// the threads, which costs several times more when their cores do not share a cache.
+fn cache_state(o: &squeeze_sim::bench::Overhead) -> String {
+    let ns = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.0}"));
+    let [a, b] = o.round_trip_ns;
+    let what = match o.shared_cache() {
+        Some(true) => "the threads' cores share a last-level cache",
+        Some(false) => {
+            "the threads' cores sit on different dies (every line they pass crosses them)"
+        }
+        None => "cache sharing unknown or changed during the run",
+    };
+    format!(
+        "core-to-core round trip {} ns before, {} ns after: {what}",
+        ns(a),
+        ns(b)
+    )
 }

@@ -105,6 +105,12 @@ impl Fluid {
     pub fn enable_force_field(&mut self) {
         delegate!(self, l => l.enable_force_field())
     }
+    pub fn set_consume_field(&mut self, on: bool) {
+        delegate!(self, l => l.set_consume_field(on))
+    }
+    pub fn field_is_zero(&self) -> bool {
+        delegate!(self, l => l.field_is_zero())
+    }
     pub fn clear_force_field(&mut self) {
         delegate!(self, l => l.clear_force_field())
     }

@@ -146,6 +146,10 @@ pub struct Lattice<T: Real> {
     vel: AlignedVec<T>,
     /// Rows (j + ny k) whose force field may be nonzero.
     forced: Vec<ForcedSpan>,
+    /// The forced path zeroes the field where it read it (`set_consume_field`).
+    consume: bool,
+    /// The field is known to be zero everywhere: no write since the last consuming step.
+    field_zero: bool,
     params: Params<T>,
     tau: f64,
     collision: Collision,
@@ -174,7 +178,7 @@ pub struct Lattice<T: Real> {
 struct Ptrs<T> {
     f: *mut T,
     g: *mut T,
-    force: *const T,
+    force: *mut T,
     vel: *mut T,
 }
 unsafe impl<T> Send for Ptrs<T> {}
@@ -351,6 +355,8 @@ impl<T: Real> Lattice<T> {
             force: AlignedVec::zeroed(0),
             vel: AlignedVec::zeroed(0),
             forced: Vec::new(),
+            consume: false,
+            field_zero: true,
             params: Params::new(1.0, 1.0, [0.0; 3]),
             tau,
             collision,
@@ -461,6 +467,22 @@ impl<T: Real> Lattice<T> {
     pub fn has_force_field(&self) -> bool {
         !self.force.is_empty()
     }
+    /// With `on`, every step zeroes the force field where its forced path read it (the forced
+    /// spans, which by their contract hold every non-zero value): the field is then zero after
+    /// each step ([`Lattice::field_is_zero`]) and a spreader need not clear it, only reset the
+    /// spans. The zeros are stored to lines the collision has just loaded, so they cost far
+    /// less than clearing the field apart (after the sweep its lines are cold, and on a machine
+    /// whose two cores sit on different dies they belong to the other core's cache). Off by
+    /// default: a field set once then serves every step.
+    pub fn set_consume_field(&mut self, on: bool) {
+        self.consume = on;
+    }
+    /// Whether the force field is known to be zero everywhere: enabled and not written since,
+    /// or consumed by the last step (`set_consume_field`) and not written since. Any mutable
+    /// access to the field counts as a write.
+    pub fn field_is_zero(&self) -> bool {
+        self.field_zero
+    }
     /// Zeroes the per-node force field. Only rows that received a force are touched, so the
     /// cost scales with the forced region (a membrane), not the domain.
     pub fn clear_force_field(&mut self) {
@@ -477,6 +499,7 @@ impl<T: Real> Lattice<T> {
                 self.forced[row] = ForcedSpan::NONE;
             }
         }
+        self.field_zero = true;
     }
     /// Adds to the force density at a node (enables the field if needed). The kernel reads the
     /// field only in rows that received a force since the last `clear_force_field`.
@@ -485,6 +508,7 @@ impl<T: Real> Lattice<T> {
         if self.force.is_empty() {
             self.enable_force_field();
         }
+        self.field_zero = false;
         let nx = self.geom.nx;
         let x = node % nx;
         self.forced[node / nx].include(x, x + 1);
@@ -622,7 +646,7 @@ impl<T: Real> Lattice<T> {
         let ptrs = Ptrs {
             f: self.f.as_mut_ptr(),
             g: self.g.as_mut_ptr(),
-            force: self.force.as_ptr(),
+            force: self.force.as_mut_ptr(),
             vel: self.vel.as_mut_ptr(),
         };
         let field = !self.force.is_empty();
@@ -636,6 +660,7 @@ impl<T: Real> Lattice<T> {
             edges: &self.edges,
             forced: &self.forced,
             wall_term: &self.wall_term,
+            consume: self.consume,
         };
         // With a forced region the sweep starts at its first row (and wraps around to row 0
         // at the end): the first thread then collides the forced rows while the force lines
@@ -664,6 +689,9 @@ impl<T: Real> Lattice<T> {
                 ctx.dispatch(Work::Rows(&self.rows), rows_split, Phase::Pull, field);
                 std::mem::swap(&mut self.f, &mut self.g);
             }
+        }
+        if field && self.consume {
+            self.field_zero = true;
         }
         self.time += 1;
     }
@@ -696,6 +724,7 @@ impl<T: Real> Lattice<T> {
         self.enable_force_field();
         let full = ForcedSpan::full(self.geom.nx);
         self.forced.iter_mut().for_each(|r| *r = full);
+        self.field_zero = false;
         &mut self.force
     }
     /// The force field and the per-row spans (row = j + ny k = node / nx, x = node % nx):
@@ -703,6 +732,7 @@ impl<T: Real> Lattice<T> {
     /// ignores their forces; outside its span a row's field must be zero.
     pub fn force_field_rows_mut(&mut self) -> (&mut [T], &mut [ForcedSpan]) {
         self.enable_force_field();
+        self.field_zero = false;
         (&mut self.force, &mut self.forced)
     }
     /// The velocity u = (sum f c + F/2)/rho that the last step's collision used at each node of
@@ -743,6 +773,8 @@ struct Sweep<'a, T> {
     /// Per row, the nodes that read the force field (empty without one).
     forced: &'a [ForcedSpan],
     wall_term: &'a [([T; Q], [T; Q])],
+    /// Whether the forced path zeroes the field where it read it ([`Lattice::set_consume_field`]).
+    consume: bool,
 }
 
 /// What a sweep walks: plain runs (even steps) or rows of inner runs and edge nodes.
@@ -1036,15 +1068,41 @@ impl<T: Real> Sweep<'_, T> {
         } else {
             end
         };
-        let head = aligned_end(x).min(stop) - x;
-        if head > 0 {
-            unsafe {
-                if forced(x, head) {
-                    block::<S, true>(&src, &dst, P != PULL, force, vel, len, x, head, wide)
+        // A partial register of `n` nodes from x, forced or not.
+        macro_rules! block_at {
+            ($x:expr, $n:expr) => {
+                if forced($x, $n) {
+                    block::<S, true>(
+                        &src,
+                        &dst,
+                        P != PULL,
+                        force,
+                        vel,
+                        len,
+                        $x,
+                        $n,
+                        wide,
+                        self.consume,
+                    )
                 } else {
-                    block::<S, false>(&src, &dst, P != PULL, force, vel, len, x, head, wide)
+                    block::<S, false>(
+                        &src,
+                        &dst,
+                        P != PULL,
+                        force,
+                        vel,
+                        len,
+                        $x,
+                        $n,
+                        wide,
+                        self.consume,
+                    )
                 }
             };
+        }
+        let head = aligned_end(x).min(stop) - x;
+        if head > 0 {
+            unsafe { block_at!(x, head) };
             x += head;
         }
         // Whole registers, software-pipelined: the next register's moments (its loads, sums
@@ -1071,9 +1129,9 @@ impl<T: Real> Sweep<'_, T> {
                 };
                 unsafe {
                     if forced(x, S::LANES) {
-                        whole_relax::<S, true>(&mut at(x), m, force, vel, len, wide)
+                        whole_relax::<S, true>(&mut at(x), m, force, vel, len, wide, self.consume)
                     } else {
-                        whole_relax::<S, false>(&mut at(x), m, force, vel, len, wide)
+                        whole_relax::<S, false>(&mut at(x), m, force, vel, len, wide, self.consume)
                     }
                 };
                 x = next;
@@ -1084,13 +1142,7 @@ impl<T: Real> Sweep<'_, T> {
             }
         }
         if x < stop {
-            unsafe {
-                if forced(x, stop - x) {
-                    block::<S, true>(&src, &dst, P != PULL, force, vel, len, x, stop - x, wide)
-                } else {
-                    block::<S, false>(&src, &dst, P != PULL, force, vel, len, x, stop - x, wide)
-                }
-            };
+            unsafe { block_at!(x, stop - x) };
             x = stop;
         }
         if wrap_hi {
@@ -1126,7 +1178,7 @@ impl<T: Real> Sweep<'_, T> {
         src: &[*mut T; Q],
         dst: &[*mut T; Q],
         wrap_in: &[T; Q],
-        force: *const T,
+        force: *mut T,
         vel: *mut T,
         x: usize,
         n: usize,
@@ -1183,7 +1235,11 @@ impl<T: Real> Sweep<'_, T> {
         let mut extra = [zero; 3];
         if FIELD {
             for (a, e) in extra.iter_mut().enumerate() {
-                *e = S::load_partial(force.wrapping_add(a * len + x), n);
+                let p = force.wrapping_add(a * len + x);
+                *e = S::load_partial(p, n);
+                if self.consume {
+                    zero.store_partial(p, n);
+                }
             }
         }
         let u = collide::<S, FIELD>(&mut v, &extra, k);
@@ -1231,7 +1287,7 @@ impl<T: Real> Sweep<'_, T> {
         &self,
         src: &[*mut T; Q],
         wrap_in: &[T; Q],
-        force: *const T,
+        force: *mut T,
         vel: *mut T,
         x: usize,
         k: &Consts<S>,
@@ -1292,7 +1348,11 @@ impl<T: Real> Sweep<'_, T> {
         let mut extra = [zero; 3];
         if FIELD {
             for (a, e) in extra.iter_mut().enumerate() {
-                *e = S::load(force.wrapping_add(a * len + x));
+                let p = force.wrapping_add(a * len + x);
+                *e = S::load(p);
+                if self.consume {
+                    zero.store(p);
+                }
             }
         }
         let mut pops = Ends {
@@ -1335,7 +1395,11 @@ impl<T: Real> Sweep<'_, T> {
         let mut extra = [T::default(); 3];
         if field {
             for (a, x) in extra.iter_mut().enumerate() {
-                *x = *self.ptrs.force.add(a * len + node);
+                let p = self.ptrs.force.add(a * len + node);
+                *x = *p;
+                if self.consume {
+                    *p = T::default();
+                }
             }
             let u = collide::<T, true>(&mut v, &extra, k);
             for (a, ua) in u.iter().enumerate() {
@@ -1382,12 +1446,13 @@ unsafe fn block<S: Simd, const FIELD: bool>(
     src: &[*mut S::Scalar; Q],
     dst: &[*mut S::Scalar; Q],
     in_place: bool,
-    force: *const S::Scalar,
+    force: *mut S::Scalar,
     vel: *mut S::Scalar,
     len: usize,
     x: usize,
     n: usize,
     k: &Consts<S>,
+    consume: bool,
 ) {
     let zero = S::splat(Default::default());
     // A prefetch never faults, wherever it points.
@@ -1402,6 +1467,9 @@ unsafe fn block<S: Simd, const FIELD: bool>(
         for (a, e) in extra.iter_mut().enumerate() {
             let p = force.wrapping_add(a * len + x);
             *e = S::load_partial(p, n);
+            if consume {
+                zero.store_partial(p, n);
+            }
         }
     }
     let mut pops = Streams::<S, true> {
@@ -1444,17 +1512,22 @@ unsafe fn whole_moments<S: Simd>(r: &Streams<'_, S, false>, k: &Consts<S>) -> Mo
 unsafe fn whole_relax<S: Simd, const FIELD: bool>(
     r: &mut Streams<'_, S, false>,
     m: Moments<S>,
-    force: *const S::Scalar,
+    force: *mut S::Scalar,
     vel: *mut S::Scalar,
     len: usize,
     k: &Consts<S>,
+    consume: bool,
 ) {
     let x = r.x;
     let zero = S::splat(Default::default());
     let mut extra = [zero; 3];
     if FIELD {
         for (a, e) in extra.iter_mut().enumerate() {
-            *e = S::load(force.wrapping_add(a * len + x));
+            let p = force.wrapping_add(a * len + x);
+            *e = S::load(p);
+            if consume {
+                zero.store(p);
+            }
         }
     }
     let u = relax::<S, FIELD>(r, m, &extra, k);

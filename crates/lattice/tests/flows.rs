@@ -500,6 +500,73 @@ fn forced_spans_match_whole_rows() {
     }
 }
 
+/// Forced rows `((y, z), x range)` of `forced_test_lattice`: mid-row, across the x wrap, along
+/// the neck wall and at the duct wall (the scalar edge-node path).
+const WALL_AND_WRAP_ROWS: [((usize, usize), std::ops::Range<usize>); 5] = [
+    ((8, 8), 17..30),
+    ((7, 9), 0..3),
+    ((9, 7), 58..61),
+    ((4, 8), 15..35),
+    ((0, 8), 0..8),
+];
+
+/// A lattice that consumes its field (`set_consume_field`) steps exactly as one that keeps it,
+/// and is left with a zero field: on mid-row spans, across the x wrap and next to the neck walls
+/// (the edge-node path), in both AA phases and A-B, f64 and f32. Writing the field again marks it
+/// non-zero; one that keeps its field keeps its values.
+#[test]
+fn consumed_field_steps_the_same_and_is_left_zero() {
+    fn go<T: Real>(pattern: Pattern) {
+        let (mut eat, mut keep) = (
+            forced_test_lattice::<T>(pattern),
+            forced_test_lattice::<T>(pattern),
+        );
+        eat.set_consume_field(true);
+        let mut rnd = force_source(11);
+        let rows = WALL_AND_WRAP_ROWS;
+        for step in 0..5 {
+            keep.clear_force_field();
+            eat.clear_force_field();
+            assert!(eat.field_is_zero() && keep.field_is_zero());
+            for ((y, z), xs) in rows.clone() {
+                for x in xs {
+                    let node = eat.index(x, y, z);
+                    if !eat.is_solid(node) {
+                        let f = [rnd(), rnd(), rnd()];
+                        eat.add_force(node, f);
+                        keep.add_force(node, f);
+                    }
+                }
+            }
+            assert!(!eat.field_is_zero(), "a written field is not zero");
+            eat.step();
+            keep.step();
+            assert!(
+                eat.raw() == keep.raw(),
+                "{pattern:?} step {step}: consuming the field changed the step"
+            );
+            assert!(
+                eat.field_is_zero(),
+                "{pattern:?} step {step}: not marked zero"
+            );
+            assert!(
+                eat.force_field().iter().all(|&v| v == T::default()),
+                "{pattern:?} step {step}: a value survived the consuming step"
+            );
+            assert!(!keep.field_is_zero());
+            assert!(keep.force_field().iter().any(|&v| v != T::default()));
+            assert!(
+                eat.step_velocity() == keep.step_velocity(),
+                "{pattern:?} step {step}: the step velocities differ"
+            );
+        }
+    }
+    for pattern in [Pattern::Aa, Pattern::Ab] {
+        go::<f64>(pattern);
+        go::<f32>(pattern);
+    }
+}
+
 /// The forced path stores the velocity its collision used: at every node of a forced span, after
 /// a step, `step_velocity` equals `moments` taken just before the step (Guo's velocity with the
 /// half-force correction), in both AA phases and A-B, in f64 and f32, at the periodic x wrap and
@@ -510,14 +577,7 @@ fn step_velocity_is_the_collision_velocity() {
         let mut lat = forced_test_lattice::<T>(pattern);
         lat.run(30);
         let mut rnd = force_source(3);
-        // Mid-row, across the x wrap, along the neck wall and at the duct wall.
-        let rows = [
-            ((8, 8), 17..30),
-            ((7, 9), 0..3),
-            ((9, 7), 58..61),
-            ((4, 8), 15..35),
-            ((0, 8), 0..8),
-        ];
+        let rows = WALL_AND_WRAP_ROWS;
         let mut edge = 0;
         for step in 0..4 {
             lat.clear_force_field();

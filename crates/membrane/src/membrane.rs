@@ -252,6 +252,17 @@ thread_local! {
     static WORKSPACE: RefCell<Workspace> = RefCell::new(Workspace::default());
 }
 
+/// Runs `f` with this thread's workspace, taken out of the thread-local for the call: `eval`
+/// waits inside `rayon::join`, where the thread may pick up another membrane's evaluation
+/// (two runs sharing the pool), which then finds the slot empty and works in a fresh workspace
+/// instead of finding it borrowed (a panic). Each put back leaves a usable workspace.
+fn with_workspace<R>(f: impl FnOnce(&mut Workspace) -> R) -> R {
+    let mut ws = WORKSPACE.with(|w| std::mem::take(&mut *w.borrow_mut()));
+    let r = f(&mut ws);
+    WORKSPACE.with(|w| *w.borrow_mut() = ws);
+    r
+}
+
 /// A membrane: reference geometry and moduli. Immutable after construction, `Send + Sync`;
 /// evaluations take positions and write forces into caller-owned buffers.
 #[derive(Clone, Debug)]
@@ -434,7 +445,7 @@ impl Membrane {
     /// # Panics
     /// If `positions` or `forces` do not have one entry per vertex.
     pub fn forces(&self, positions: &[[f64; 3]], forces: &mut [[f64; 3]]) -> Energies {
-        WORKSPACE.with(|ws| self.forces_with(positions, forces, &mut ws.borrow_mut()))
+        with_workspace(|ws| self.forces_with(positions, forces, ws))
     }
 
     /// [`Membrane::forces`] with an explicit workspace.
@@ -455,19 +466,19 @@ impl Membrane {
     pub fn add_forces(&self, positions: &[[f64; 3]], forces: &mut [[f64; 3]]) -> Energies {
         self.assert_len(positions);
         assert_eq!(forces.len(), self.reference.len(), "forces length");
-        WORKSPACE.with(|ws| self.eval(positions, Some(forces), &mut ws.borrow_mut(), [true; 5]))
+        with_workspace(|ws| self.eval(positions, Some(forces), ws, [true; 5]))
     }
 
     /// All energy terms without forces.
     pub fn energies(&self, positions: &[[f64; 3]]) -> Energies {
         self.assert_len(positions);
-        WORKSPACE.with(|ws| self.eval(positions, None, &mut ws.borrow_mut(), [true; 5]))
+        with_workspace(|ws| self.eval(positions, None, ws, [true; 5]))
     }
 
     /// Energy of a single term.
     pub fn term_energy(&self, term: Term, positions: &[[f64; 3]]) -> f64 {
         self.assert_len(positions);
-        let e = WORKSPACE.with(|ws| self.eval(positions, None, &mut ws.borrow_mut(), mask(term)));
+        let e = with_workspace(|ws| self.eval(positions, None, ws, mask(term)));
         pick(&e, term)
     }
 
@@ -476,8 +487,7 @@ impl Membrane {
         self.assert_len(positions);
         assert_eq!(forces.len(), self.reference.len(), "forces length");
         forces.iter_mut().for_each(|f| *f = [0.0; 3]);
-        let e = WORKSPACE
-            .with(|ws| self.eval(positions, Some(forces), &mut ws.borrow_mut(), mask(term)));
+        let e = with_workspace(|ws| self.eval(positions, Some(forces), ws, mask(term)));
         pick(&e, term)
     }
 

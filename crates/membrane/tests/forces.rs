@@ -201,7 +201,7 @@ fn energy_invariant_under_rigid_motion() {
 fn membrane_is_send_sync_and_threads_agree() {
     fn assert_send_sync<T: Send + Sync>() {}
     assert_send_sync::<Membrane>();
-    let (mesh, m) = sphere_membrane(4, all_moduli(StrainLaw::Skalak, MODELS[0]));
+    let (mesh, m) = sphere_membrane(8, all_moduli(StrainLaw::Skalak, MODELS[0]));
     let x = perturbed(&mesh, 0.1, 11);
     let mut f0 = vec![[0.0; 3]; x.len()];
     let e0 = m.forces(&x, &mut f0);
@@ -242,4 +242,31 @@ fn fd_gradient_on_the_biconcave_cell() {
             assert!(max_norm(&f) < 1e-12, "{bending:?}: {}", max_norm(&f));
         }
     }
+}
+
+/// Force evaluations nested on one thread (a pool thread that waits inside one evaluation's
+/// `rayon::join` picks up another caller's evaluation, as when two runs share the pool) give the
+/// same forces as an evaluation alone, and do not trip over the thread's scratch workspace.
+#[test]
+fn nested_evaluations_on_a_shared_pool_agree() {
+    let (mesh, m) = sphere_membrane(8, all_moduli(StrainLaw::Skalak, MODELS[0]));
+    let x = perturbed(&mesh, 0.05, 5);
+    let mut alone = vec![[0.0; 3]; x.len()];
+    m.forces(&x, &mut alone);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    // Three callers outside the pool, each handing it evaluations one after another.
+    std::thread::scope(|s| {
+        for _ in 0..3 {
+            s.spawn(|| {
+                let mut f = vec![[0.0; 3]; x.len()];
+                for _ in 0..200 {
+                    pool.install(|| m.forces(&x, &mut f));
+                    assert!(f == alone, "an evaluation on the shared pool differs");
+                }
+            });
+        }
+    });
 }

@@ -52,6 +52,127 @@ pub struct Overhead {
     pub fluid_nodes: usize,
     pub vertices: usize,
     pub steps: u64,
+    /// Nanoseconds for a cache line to go from one of the first two cores to the other and
+    /// back ([`thread_round_trip`]), before and after the timed cycles; `None` where it could
+    /// not be measured (one core, or a core that did not answer).
+    pub round_trip_ns: [Option<f64>; 2],
+}
+
+impl Overhead {
+    /// Whether the two threads shared a last-level cache during the benchmark, as far as the
+    /// round trips before and after tell (`None` if either is missing or they disagree).
+    pub fn shared_cache(&self) -> Option<bool> {
+        match self.round_trip_ns {
+            [Some(a), Some(b)] if (a < SHARED_CACHE_NS) == (b < SHARED_CACHE_NS) => {
+                Some(a < SHARED_CACHE_NS)
+            }
+            _ => None,
+        }
+    }
+}
+
+/// Round trips below this (ns) mean that the two cores share a last-level cache. Measured on
+/// this project's 2-vCPU machines: 72-87 ns when they do, 446-475 ns when the hypervisor has put
+/// them on different dies (the two states alternate every few minutes).
+pub const SHARED_CACHE_NS: f64 = 200.0;
+
+/// The time for a cache line to travel from one core to another and back: two threads pinned to
+/// the first two cores the process may use hand a counter back and forth (the median of seven
+/// runs of 20 000 round trips, in nanoseconds). About 80 ns when the cores share a last-level
+/// cache and several hundred when they sit on different dies: in that state every line that one
+/// thread writes and the other reads crosses the dies, which makes the coupling's phases (each
+/// split over both threads) up to 60 % slower while the fluid sweep, which streams from memory,
+/// is not. `None` with fewer than two cores, off Linux, or if the other thread does not answer
+/// within 50 ms.
+pub fn thread_round_trip() -> Option<f64> {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    let cpus = allowed_cpus();
+    if cpus.len() < 2 {
+        return None;
+    }
+    const TRIPS: u64 = 20_000;
+    const RUNS: u64 = 7;
+    let flag = AtomicU64::new(0);
+    let give_up = std::time::Duration::from_millis(50);
+    // Waits until `flag` holds `v`; false after `give_up`.
+    let wait = |v: u64| {
+        let start = Instant::now();
+        let mut spins = 0u32;
+        while flag.load(Ordering::Acquire) != v {
+            spins = spins.wrapping_add(1);
+            if spins.is_multiple_of(1024) && start.elapsed() > give_up {
+                return false;
+            }
+            std::hint::spin_loop();
+        }
+        true
+    };
+    let failed = std::sync::atomic::AtomicBool::new(false);
+    let mut times = Vec::new();
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            pin_to(cpus[1]);
+            for i in 0..TRIPS * RUNS {
+                if failed.load(Ordering::Relaxed) || !wait(2 * i + 1) {
+                    failed.store(true, Ordering::Relaxed);
+                    return;
+                }
+                flag.store(2 * i + 2, Ordering::Release);
+            }
+        });
+        // The measuring thread is a fresh one too, so that the caller's affinity is untouched.
+        s.spawn(|| {
+            pin_to(cpus[0]);
+            for run in 0..RUNS {
+                let start = Instant::now();
+                for i in run * TRIPS..(run + 1) * TRIPS {
+                    flag.store(2 * i + 1, Ordering::Release);
+                    if !wait(2 * i + 2) {
+                        failed.store(true, Ordering::Relaxed);
+                        return;
+                    }
+                }
+                times.push(start.elapsed().as_secs_f64() * 1e9 / TRIPS as f64);
+            }
+        });
+    });
+    if failed.load(Ordering::Relaxed) || times.len() != RUNS as usize {
+        return None;
+    }
+    times.sort_by(f64::total_cmp);
+    Some(times[times.len() / 2])
+}
+
+/// The cores this process may run on (Linux; elsewhere none, which disables the probe).
+fn allowed_cpus() -> Vec<usize> {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: a zeroed cpu_set_t is valid; the call writes at most its size.
+        unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+                return Vec::new();
+            }
+            (0..libc::CPU_SETSIZE as usize)
+                .filter(|&c| libc::CPU_ISSET(c, &set))
+                .collect()
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    Vec::new()
+}
+
+/// Pins the calling thread to core `cpu` (Linux; a no-op elsewhere or on failure).
+fn pin_to(cpu: usize) {
+    #[cfg(target_os = "linux")]
+    // SAFETY: as in `allowed_cpus`; affects the calling thread only.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = cpu;
 }
 
 /// Times bare fluid steps, bare steps with the (zero) force field enabled, coupled steps on
@@ -69,10 +190,13 @@ pub fn coupled_overhead(
     repeats: usize,
 ) -> Result<Overhead, SimError> {
     let geom = geometry.resolve()?;
+    let round_trip_before = thread_round_trip();
     let mut bare = Fluid::from_config(&geom, fluid)?;
     let mut field = Fluid::from_config(&geom, fluid)?;
     field.enable_force_field();
     let mut sim = Coupled::new(&geom, fluid, container)?;
+    // As in a run between its samples (see `run`).
+    sim.fluid.set_consume_field(true);
     bare.run(2);
     field.run(2);
     for _ in 0..2 {
@@ -161,6 +285,7 @@ pub fn coupled_overhead(
         fluid_nodes: bare.n_fluid(),
         vertices: sim.capsule.x.len(),
         steps: cycles as u64 * 2,
+        round_trip_ns: [round_trip_before, thread_round_trip()],
     })
 }
 

@@ -972,6 +972,15 @@ pub fn run_coupled(
     let t0 = sim.time();
     let start_clock = Instant::now();
     while sim.time() < rc.max_steps {
+        // A step whose fluid nobody looks at afterwards lets its collisions zero the force
+        // field as they read it, so the next step need not clear it (`Lattice::
+        // set_consume_field`); before a sample, a snapshot or the last step the field stays,
+        // since the fluid velocities reported (Guo's, with half the force) use it.
+        let next = sim.time() + 1;
+        let observed = next % rc.sample_interval == 0
+            || (cfg.output.vtk_interval > 0 && next % cfg.output.vtk_interval == 0)
+            || next >= rc.max_steps;
+        sim.fluid.set_consume_field(!observed);
         if let Err(e) = sim.step() {
             failure = Some(e);
             break;

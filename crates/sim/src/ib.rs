@@ -1864,7 +1864,24 @@ impl Window {
     pub fn clear_in(&self, fluid: &mut Fluid) {
         fn go<T: Real>(w: &Window, l: &mut Lattice<T>) {
             let (nx, stride) = (l.geometry().nx, l.stride());
+            let zero = l.field_is_zero();
             let (field, forced) = l.force_field_rows_mut();
+            if zero {
+                // The last step consumed the field (`Lattice::set_consume_field`): only the
+                // spans are left to reset. The rows' field lines are asked for all the same
+                // (the spreading, next, writes there, and after the sweep they are cold):
+                // without it spreading took 45-53 us instead of 39-41.
+                let (ptr, len) = (field.as_ptr(), field.len());
+                let mut r = 0;
+                w.for_each_row(nx, |row, _| {
+                    w.prefetch_row_raw(ptr, len, stride, r);
+                    r += 1;
+                    if let Some(row) = row {
+                        forced[row] = ForcedSpan::NONE;
+                    }
+                });
+                return;
+            }
             const AHEAD: usize = 4;
             let (ptr, len) = (field.as_ptr(), field.len());
             for r in 0..AHEAD {

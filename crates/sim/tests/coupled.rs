@@ -166,3 +166,31 @@ plots = false
     // It did get pressed close to the wall.
     assert!(top > wall - 1.5, "top node at {top}");
 }
+
+/// A step whose collisions consume the force field (as the run loop does between samples)
+/// moves the fluid and the membrane exactly as one that keeps it.
+#[test]
+fn consuming_the_force_field_changes_no_value() {
+    let cfg = RunConfig::from_toml(SMALL).unwrap();
+    let geom = cfg.validate().unwrap();
+    let c = cfg.container.as_ref().unwrap();
+    let (mut keep, mut eat) = (
+        Coupled::new(&geom, &cfg.fluid, c).unwrap(),
+        Coupled::new(&geom, &cfg.fluid, c).unwrap(),
+    );
+    eat.fluid.set_consume_field(true);
+    for step in 0..60 {
+        keep.step().unwrap();
+        eat.step().unwrap();
+        assert!(eat.fluid.field_is_zero(), "step {step}: field not consumed");
+        assert_eq!(
+            keep.capsule.x, eat.capsule.x,
+            "step {step}: positions differ"
+        );
+        let raw = |s: &Coupled| match &s.fluid {
+            squeeze_lattice::Fluid::F64(l) => l.raw().to_vec(),
+            squeeze_lattice::Fluid::F32(_) => unreachable!("the test case is f64"),
+        };
+        assert!(raw(&keep) == raw(&eat), "step {step}: populations differ");
+    }
+}

@@ -142,6 +142,22 @@ fn coupled_bench_trials_report_each_and_their_medians() {
     assert!(trials
         .iter()
         .all(|t| t["fluid_step"].as_f64().unwrap() > 0.0));
+    // Each trial's core-to-core round trips (or null where they could not be measured), and
+    // the split by cache state accounts for every trial.
+    for t in trials {
+        let rt = t["round_trip_ns"].as_array().expect("round_trip_ns");
+        assert_eq!(rt.len(), 2);
+        assert!(rt.iter().all(|v| v.is_null() || v.as_f64().unwrap() > 0.0));
+    }
+    let counted: u64 = ["shared_cache", "across_dies", "unclassified"]
+        .iter()
+        .map(|k| {
+            r[*k]["trials"]
+                .as_u64()
+                .unwrap_or_else(|| panic!("{k} in {r}"))
+        })
+        .sum();
+    assert_eq!(counted, 3);
 }
 
 #[test]

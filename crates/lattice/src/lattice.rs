@@ -1070,35 +1070,29 @@ impl<T: Real> Sweep<'_, T> {
         };
         // A partial register of `n` nodes from x, forced or not.
         macro_rules! block_at {
-            ($x:expr, $n:expr) => {
-                if forced($x, $n) {
-                    block::<S, true>(
-                        &src,
-                        &dst,
-                        P != PULL,
-                        force,
-                        vel,
-                        len,
-                        $x,
-                        $n,
-                        wide,
-                        self.consume,
-                    )
-                } else {
-                    block::<S, false>(
-                        &src,
-                        &dst,
-                        P != PULL,
-                        force,
-                        vel,
-                        len,
-                        $x,
-                        $n,
-                        wide,
-                        self.consume,
-                    )
+            ($x:expr, $n:expr) => {{
+                macro_rules! go {
+                    ($fld:literal) => {
+                        block::<S, $fld>(
+                            &src,
+                            &dst,
+                            P != PULL,
+                            force,
+                            vel,
+                            len,
+                            $x,
+                            $n,
+                            wide,
+                            self.consume,
+                        )
+                    };
                 }
-            };
+                if forced($x, $n) {
+                    go!(true)
+                } else {
+                    go!(false)
+                }
+            }};
         }
         let head = aligned_end(x).min(stop) - x;
         if head > 0 {

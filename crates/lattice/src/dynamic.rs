@@ -108,6 +108,9 @@ impl Fluid {
     pub fn set_consume_field(&mut self, on: bool) {
         delegate!(self, l => l.set_consume_field(on))
     }
+    pub fn set_sweep_split(&mut self, row: Option<usize>) {
+        delegate!(self, l => l.set_sweep_split(row))
+    }
     pub fn field_is_zero(&self) -> bool {
         delegate!(self, l => l.field_is_zero())
     }

@@ -150,6 +150,8 @@ pub struct Lattice<T: Real> {
     consume: bool,
     /// The field is known to be zero everywhere: no write since the last consuming step.
     field_zero: bool,
+    /// Where the second thread's share of the forced rows starts (`set_sweep_split`).
+    split_row: Option<usize>,
     params: Params<T>,
     tau: f64,
     collision: Collision,
@@ -357,6 +359,7 @@ impl<T: Real> Lattice<T> {
             forced: Vec::new(),
             consume: false,
             field_zero: true,
+            split_row: None,
             params: Params::new(1.0, 1.0, [0.0; 3]),
             tau,
             collision,
@@ -476,6 +479,18 @@ impl<T: Real> Lattice<T> {
     /// default: a field set once then serves every step.
     pub fn set_consume_field(&mut self, on: bool) {
         self.consume = on;
+    }
+    /// Splits the forced rows between two threads at row `row` (j + ny k): with a force
+    /// field, the calling thread sweeps the forced rows below `row` first and a second thread
+    /// those from `row` on, each then going on with unforced rows (and either taking over
+    /// the other's remaining work at the end). Whoever writes the field of one half of the
+    /// forced region from the same thread (as `rayon::join` of the two halves does, the caller
+    /// taking the first) then finds it in that thread's cache, and whoever reads the velocity
+    /// (`step_velocity`) the same way finds that too: on cores that share no cache, no line
+    /// crosses between them. `None` (the default), or a row outside the forced rows, sweeps
+    /// them all on the calling thread first. The order of the rows changes no value.
+    pub fn set_sweep_split(&mut self, row: Option<usize>) {
+        self.split_row = row;
     }
     /// Whether the force field is known to be zero everywhere: enabled and not written since,
     /// or consumed by the last step (`set_consume_field`) and not written since. Any mutable
@@ -668,25 +683,47 @@ impl<T: Real> Lattice<T> {
         // The order of the rows changes no value (each node's update is independent within a
         // step). In-process A/B on the paper domain (coupled steps alternating with and without
         // this start, ten runs): the fluid step inside a coupled step 0.12 ms faster on average
-        // (-0.29 to +0.06 ms); the same start on an unforced lattice changes nothing, and
-        // splitting the forced rows between the two threads' starts gains nothing more.
-        let first = if field {
-            self.forced.iter().position(|s| !s.is_empty()).unwrap_or(0) as u32
+        // (-0.29 to +0.06 ms); the same start on an unforced lattice changes nothing.
+        // Splitting the forced rows between the two threads' starts gains nothing more on its
+        // own; aligned with the threads that spread the field and read the velocity
+        // (`set_sweep_split`) it keeps those lines in the cache of one thread, which counts
+        // where the two cores share no cache (docs/simulation.md, twelfth session).
+        let n_rows = self.geom.ny * self.geom.nz;
+        let (first, end) = if field {
+            (
+                self.forced.iter().position(|s| !s.is_empty()).unwrap_or(0),
+                self.forced
+                    .iter()
+                    .rposition(|s| !s.is_empty())
+                    .map_or(0, |r| r + 1),
+            )
         } else {
-            0
+            (0, 0)
         };
-        let runs_split = self.runs.partition_point(|r| r.row < first);
-        let rows_split = self.rows.partition_point(|r| r.row < first);
+        // The rows each half sweeps, in order: [first, end) the forced rows; with a split row m
+        // inside them the first half takes [first, m) and then unforced rows [end, c) up to half
+        // the lattice, the second [m, end), then [c, n) and [0, first).
+        let plan = match self.split_row {
+            Some(m) if field && first < m && m < end => {
+                let c = (end + (n_rows / 2).saturating_sub(m - first)).min(n_rows);
+                [first, m, end, c]
+            }
+            // One sequence from the first forced row, wrapping around.
+            _ => [first, n_rows, n_rows, n_rows],
+        };
         match self.pattern {
             Pattern::Aa => {
                 if self.time.is_multiple_of(2) {
-                    ctx.dispatch(Work::Runs(&self.runs), runs_split, Phase::Even, field);
+                    let cut = plan.map(|r| self.runs.partition_point(|x| (x.row as usize) < r));
+                    ctx.dispatch(Work::Runs(&self.runs), cut, Phase::Even, field);
                 } else {
-                    ctx.dispatch(Work::Rows(&self.rows), rows_split, Phase::Odd, field);
+                    let cut = plan.map(|r| self.rows.partition_point(|x| (x.row as usize) < r));
+                    ctx.dispatch(Work::Rows(&self.rows), cut, Phase::Odd, field);
                 }
             }
             Pattern::Ab => {
-                ctx.dispatch(Work::Rows(&self.rows), rows_split, Phase::Pull, field);
+                let cut = plan.map(|r| self.rows.partition_point(|x| (x.row as usize) < r));
+                ctx.dispatch(Work::Rows(&self.rows), cut, Phase::Pull, field);
                 std::mem::swap(&mut self.f, &mut self.g);
             }
         }
@@ -851,8 +888,10 @@ where
 }
 
 impl<T: Real> Sweep<'_, T> {
-    /// Sweeps `work` from item `split` to the end, then from the start to `split`.
-    fn dispatch(&self, work: Work<'_>, split: usize, phase: Phase, field: bool) {
+    /// Sweeps `work` cut at items `[a, m, b, c]`: from `a` to the end and then from the start
+    /// to `a` when `m` is the end; otherwise in two halves side by side (`rayon::join`), the
+    /// calling thread's `a..m` then `b..c`, the other's `m..b`, `c..` then `..a`.
+    fn dispatch(&self, work: Work<'_>, cut: [usize; 4], phase: Phase, field: bool) {
         // Chunks small enough for load balance, large enough to amortise scheduling.
         const CHUNK: usize = 16;
         let isa = isa();
@@ -880,15 +919,38 @@ impl<T: Real> Sweep<'_, T> {
                 (Phase::Pull, true) => go!(PULL, true),
             }
         };
+        // Both halves: [a, m) then [b, c); [m, b), [c, ..) then [.., a).
+        let [a, m, b, c] = cut;
+        macro_rules! sweep {
+            ($r:expr, $w:path) => {{
+                let r = $r;
+                if m == r.len() {
+                    r[a..]
+                        .par_chunks(CHUNK)
+                        .chain(r[..a].par_chunks(CHUNK))
+                        .for_each(|c| one($w(c)))
+                } else {
+                    rayon::join(
+                        || {
+                            r[a..m]
+                                .par_chunks(CHUNK)
+                                .chain(r[b..c].par_chunks(CHUNK))
+                                .for_each(|c| one($w(c)))
+                        },
+                        || {
+                            r[m..b]
+                                .par_chunks(CHUNK)
+                                .chain(r[c..].par_chunks(CHUNK))
+                                .chain(r[..a].par_chunks(CHUNK))
+                                .for_each(|c| one($w(c)))
+                        },
+                    );
+                }
+            }};
+        }
         match work {
-            Work::Runs(r) => r[split..]
-                .par_chunks(CHUNK)
-                .chain(r[..split].par_chunks(CHUNK))
-                .for_each(|c| one(Work::Runs(c))),
-            Work::Rows(r) => r[split..]
-                .par_chunks(CHUNK)
-                .chain(r[..split].par_chunks(CHUNK))
-                .for_each(|c| one(Work::Rows(c))),
+            Work::Runs(r) => sweep!(r, Work::Runs),
+            Work::Rows(r) => sweep!(r, Work::Rows),
         }
     }
 }

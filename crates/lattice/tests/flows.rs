@@ -567,6 +567,54 @@ fn consumed_field_steps_the_same_and_is_left_zero() {
     }
 }
 
+/// Splitting the forced rows between two threads (`set_sweep_split`) changes no value: split
+/// rows inside the forced rows (at a plane, mid-plane, next to the last forced row) and outside
+/// them (ignored), in both AA phases and A-B, f64 and f32, on 1, 2 and 3 threads.
+#[test]
+fn a_split_sweep_steps_the_same() {
+    fn go<T: Real>(pattern: Pattern) {
+        // The forced rows run from 7 * 16 + 9 = 121 to 9 * 16 + 7 = 151.
+        for split in [128, 136, 150, 10, 400] {
+            for threads in [1, 2, 3] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let (mut cut, mut whole) = (
+                    forced_test_lattice::<T>(pattern),
+                    forced_test_lattice::<T>(pattern),
+                );
+                cut.set_sweep_split(Some(split));
+                let mut rnd = force_source(5);
+                for step in 0..4 {
+                    cut.clear_force_field();
+                    whole.clear_force_field();
+                    for ((y, z), xs) in WALL_AND_WRAP_ROWS {
+                        for x in xs {
+                            let node = cut.index(x, y, z);
+                            if !cut.is_solid(node) {
+                                let f = [rnd(), rnd(), rnd()];
+                                cut.add_force(node, f);
+                                whole.add_force(node, f);
+                            }
+                        }
+                    }
+                    pool.install(|| cut.step());
+                    whole.step();
+                    assert!(
+                        cut.raw() == whole.raw() && cut.step_velocity() == whole.step_velocity(),
+                        "{pattern:?}, split at row {split}, {threads} threads, step {step}"
+                    );
+                }
+            }
+        }
+    }
+    for pattern in [Pattern::Aa, Pattern::Ab] {
+        go::<f64>(pattern);
+        go::<f32>(pattern);
+    }
+}
+
 /// The forced path stores the velocity its collision used: at every node of a forced span, after
 /// a step, `step_velocity` equals `moments` taken just before the step (Guo's velocity with the
 /// half-force correction), in both AA phases and A-B, in f64 and f32, at the periodic x wrap and

@@ -372,6 +372,30 @@ impl Mesh {
         }
     }
 
+    /// The same surface with its vertices numbered in increasing coordinate `axis` (0, 1 or 2;
+    /// ties kept in their old order) and the faces renumbered to match. Consecutive vertex
+    /// numbers then lie close along that axis, so that splitting the vertices into the first
+    /// and the second half splits the surface into its lower and upper part: work done per
+    /// vertex in two halves (the coupling's interpolation and the spreading's slabs, cut
+    /// at one plane) touches mostly the same part of space on each thread.
+    pub fn sorted_along(&self, axis: usize) -> Mesh {
+        assert!(axis < 3, "axis must be 0, 1 or 2");
+        let mut order: Vec<usize> = (0..self.vertices.len()).collect();
+        order.sort_by(|&a, &b| self.vertices[a][axis].total_cmp(&self.vertices[b][axis]));
+        let mut new_index = vec![0u32; order.len()];
+        for (new, &old) in order.iter().enumerate() {
+            new_index[old] = new as u32;
+        }
+        Mesh {
+            vertices: order.iter().map(|&old| self.vertices[old]).collect(),
+            faces: self
+                .faces
+                .iter()
+                .map(|f| f.map(|v| new_index[v as usize]))
+                .collect(),
+        }
+    }
+
     /// Applies `f` to every vertex.
     pub fn map_vertices(&self, f: impl Fn([f64; 3]) -> [f64; 3]) -> Mesh {
         Mesh {

@@ -132,3 +132,24 @@ fn red_blood_cell_is_valid_and_converges() {
     }
     assert!(prev.0 < 2e-3 && prev.1 < 2e-3);
 }
+
+#[test]
+fn sorting_the_vertices_keeps_the_surface() {
+    let mesh = icosphere(8, 3.0);
+    let sorted = mesh.sorted_along(2);
+    assert_eq!(sorted.vertices.len(), mesh.vertices.len());
+    assert_eq!(sorted.faces.len(), mesh.faces.len());
+    assert!(sorted.validate().is_ok());
+    assert!(sorted.vertices.windows(2).all(|w| w[0][2] <= w[1][2]));
+    // Every face is the same triangle (the same corners, in the same turn).
+    for (f, g) in mesh.faces.iter().zip(&sorted.faces) {
+        let a = f.map(|v| mesh.vertices[v as usize]);
+        let b = g.map(|v| sorted.vertices[v as usize]);
+        assert_eq!(a, b);
+    }
+    assert_eq!(sorted.area(), mesh.area());
+    assert_eq!(sorted.volume(), mesh.volume());
+    // The first half of the vertices is the lower half of the sphere.
+    let n = sorted.vertices.len();
+    assert!(sorted.vertices[..n / 2].iter().all(|p| p[2] <= 1e-9));
+}

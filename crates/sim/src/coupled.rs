@@ -189,7 +189,12 @@ impl Coupled {
         fluid.enable_force_field();
         let freq = frequency_for_faces(c.faces).expect("validated face count");
         let centre = c.centre(geom);
+        // Vertices numbered along z: the halves of the per-node work (interpolation and
+        // update) then fall on either side of the plane where the spreading, the sweep's
+        // forced rows and the velocity read are cut (`Window::split_plane`), each thread
+        // working on the same part of space in every phase.
         let mesh = icosphere(freq, c.radius)
+            .sorted_along(2)
             .map_vertices(|p| [p[0] + centre[0], p[1] + centre[1], p[2] + centre[2]]);
         let membrane = Membrane::new(&mesh, c.moduli())
             .map_err(|e| squeeze_lattice::ConfigError::new("container", e.to_string()))?;
@@ -266,6 +271,8 @@ impl Coupled {
         self.window
             .spread_to(cap.kernel, &cap.x, &cap.f, &mut self.fluid);
         self.fitted = true;
+        let row = self.window.split_row(self.fluid.geometry());
+        self.fluid.set_sweep_split(row);
         let t2 = Instant::now();
         self.fluid.step();
         let t3 = Instant::now();
@@ -627,7 +634,10 @@ pub fn neck_span(geom: &Geometry) -> Option<NeckSpan> {
 }
 
 const CHECKPOINT: &str = "checkpoint.bin";
-const MAGIC: &[u8; 8] = b"SQZCKPT1";
+/// Version 2: the capsule's vertices numbered along z (`Mesh::sorted_along`); version 1 files
+/// hold them in the icosphere's own order, which a resumed run would scramble.
+const MAGIC: &[u8; 8] = b"SQZCKPT2";
+const MAGIC_V1: &[u8; 8] = b"SQZCKPT1";
 
 #[derive(Serialize, Deserialize)]
 struct CheckpointHeader {
@@ -708,6 +718,13 @@ pub fn read_checkpoint_config(dir: &Path) -> Result<RunConfig, SimError> {
 pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), SimError> {
     let path = dir.join(CHECKPOINT);
     let b = std::fs::read(&path).map_err(|e| SimError::io(&path, e))?;
+    if b.len() >= 8 && &b[..8] == MAGIC_V1 {
+        return Err(bad_checkpoint(
+            &path,
+            "written by an earlier squeeze, which numbered the capsule's vertices \
+             differently; this one cannot resume it (start the run again)",
+        ));
+    }
     if b.len() < 24 || &b[..8] != MAGIC {
         return Err(bad_checkpoint(&path, "wrong magic"));
     }

@@ -503,6 +503,8 @@ pub struct Window {
     /// new node map (`fast_valid`).
     fast: Vec<bool>,
     fast_valid: bool,
+    /// The slab lists are those of the kept stencils (made by `fit`).
+    slabs_ready: bool,
 }
 
 const SOLID: u32 = u32::MAX;
@@ -828,6 +830,25 @@ impl Window {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+    /// The window plane (z, from the window's origin) where the second half of the work on
+    /// the window starts: the spreading's slabs, the reading of the step velocity and the
+    /// lattice sweep's forced rows (`Window::split_row`) are cut there, each thread taking the
+    /// same half in every phase, so that the lines of the field and the velocity stay in the
+    /// cache of the thread that wrote them.
+    pub fn split_plane(&self) -> usize {
+        (self.dims[2].div_ceil(SLAB) / 2) * SLAB
+    }
+
+    /// The lattice row (j + ny k, at j = 0) of [`Window::split_plane`], for
+    /// `Lattice::set_sweep_split`; `None` for an empty window.
+    pub fn split_row(&self, geom: &Geometry) -> Option<usize> {
+        if self.is_empty() {
+            return None;
+        }
+        let z = (self.origin[2] + self.split_plane() as i64).rem_euclid(geom.nz as i64) as usize;
+        Some(z * geom.ny)
+    }
+
     /// Number of cells some stencil covers.
     pub fn covered(&self) -> usize {
         self.need.iter().filter(|&&b| b).count()
@@ -854,6 +875,7 @@ impl Window {
     pub fn fit(&mut self, kernel: Kernel, points: &[[f64; 3]], geom: &Geometry, solid: &[bool]) {
         // The stencils of the points, kept for `spread` and `interpolate` at the same points
         // (with the wall normalisation, filled in below once the cells are mapped).
+        self.slabs_ready = false;
         let mut stencils = std::mem::take(&mut self.stencils);
         // (Serially: the fit runs beside the membrane forces, which keep the other threads busy.)
         stencils.clear();
@@ -886,6 +908,7 @@ impl Window {
                     .for_each(|(s, norm, _)| *norm = self.fluid_norm(s));
             }
             self.stencils = stencils;
+            self.slab_lists(kernel, points, false);
             return;
         }
         self.bases.clear();
@@ -940,6 +963,7 @@ impl Window {
         }
         self.stencils = stencils;
         self.kernel = Some(kernel);
+        self.slab_lists(kernel, points, false);
     }
 
     /// The covered cells and ranges after the points moved within the same box: each stencil
@@ -1123,48 +1147,57 @@ impl Window {
             // Rows whose lines are asked for ahead of the one being read.
             const AHEAD: usize = 3;
             let wr = &*w;
-            let max2 = vel
-                .par_chunks_mut(d0 * ROWS)
-                .enumerate()
-                .map(|(task, out)| {
-                    let first_row = task * ROWS;
-                    for r in first_row..first_row + AHEAD {
-                        wr.prefetch_row(u, stride, r);
+            // Rows of nodes read in turn from `first_row` into `out`: the largest square speed.
+            let read = |first_row: usize, out: &mut [[f64; 3]]| -> f64 {
+                for r in first_row..first_row + AHEAD {
+                    wr.prefetch_row(u, stride, r);
+                }
+                // Largest square speed, and a sum of them that is NaN if any is (squares
+                // are never negative, so the sum cannot cancel to NaN): no branch per cell.
+                let (mut m, mut sum) = (0.0f64, 0.0f64);
+                for (i, out) in out.chunks_mut(d0).enumerate() {
+                    let r = first_row + i;
+                    wr.prefetch_row(u, stride, r + AHEAD);
+                    // Outside the covered range no cell is covered.
+                    let (lo, hi) = wr.covered_range(r);
+                    out[..lo].fill([0.0; 3]);
+                    out[hi..].fill([0.0; 3]);
+                    for (k, v) in out.iter_mut().enumerate().take(hi).skip(lo) {
+                        let cell = r * d0 + k;
+                        let n = nodes[cell];
+                        *v = if !need[cell] {
+                            [0.0; 3]
+                        } else if n == SOLID {
+                            let z = origin[2] + (cell / d0 / d1) as i64;
+                            geom.wall_velocity_at(z)
+                        } else {
+                            let n = n as usize;
+                            [0, 1, 2].map(|a| u[a * stride + n].to_f64())
+                        };
+                        let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                        m = if s2 > m { s2 } else { m };
+                        sum += s2;
                     }
-                    // Largest square speed, and a sum of them that is NaN if any is (squares
-                    // are never negative, so the sum cannot cancel to NaN): no branch per cell.
-                    let (mut m, mut sum) = (0.0f64, 0.0f64);
-                    for (i, out) in out.chunks_mut(d0).enumerate() {
-                        let r = first_row + i;
-                        wr.prefetch_row(u, stride, r + AHEAD);
-                        // Outside the covered range no cell is covered.
-                        let (lo, hi) = wr.covered_range(r);
-                        out[..lo].fill([0.0; 3]);
-                        out[hi..].fill([0.0; 3]);
-                        for (k, v) in out.iter_mut().enumerate().take(hi).skip(lo) {
-                            let cell = r * d0 + k;
-                            let n = nodes[cell];
-                            *v = if !need[cell] {
-                                [0.0; 3]
-                            } else if n == SOLID {
-                                let z = origin[2] + (cell / d0 / d1) as i64;
-                                geom.wall_velocity_at(z)
-                            } else {
-                                let n = n as usize;
-                                [0, 1, 2].map(|a| u[a * stride + n].to_f64())
-                            };
-                            let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-                            m = if s2 > m { s2 } else { m };
-                            sum += s2;
-                        }
-                    }
-                    if sum.is_nan() {
-                        f64::NAN
-                    } else {
-                        m
-                    }
-                })
-                .reduce(|| 0.0, nan_max);
+                }
+                if sum.is_nan() {
+                    f64::NAN
+                } else {
+                    m
+                }
+            };
+            // The halves below and above the split plane side by side, the lower on this
+            // thread: the threads that collided (and so wrote) those rows' velocities, when the
+            // lattice sweep was split at the same plane (`Window::split_row`).
+            let half = |first_row: usize, v: &mut [[f64; 3]]| {
+                v.par_chunks_mut(d0 * ROWS)
+                    .enumerate()
+                    .map(|(task, out)| read(first_row + task * ROWS, out))
+                    .reduce(|| 0.0, nan_max)
+            };
+            let split = (wr.split_plane() * d1 * d0).min(vel.len());
+            let (lower, upper) = vel.split_at_mut(split);
+            let (a, b) = rayon::join(|| half(0, lower), || half(split / d0, upper));
+            let max2 = nan_max(a, b);
             w.vel = vel;
             max2.sqrt()
         }
@@ -1695,7 +1728,7 @@ impl Window {
         let [d0, d1, d2] = self.dims;
         let ctx = self.slab_ctx();
         let (cover, stencils) = (&self.cover, &self.stencils);
-        (0..d2.div_ceil(SLAB)).into_par_iter().for_each(|k| {
+        let slab = |k: usize| {
             // The spans: each covered window row's range, on its lattice row.
             for r in k * SLAB * d1..((k + 1) * SLAB).min(d2) * d1 {
                 let (lo, hi) = covered_range(cover, r);
@@ -1716,7 +1749,14 @@ impl Window {
             }
             // SAFETY: AVX was detected (`direct_ok`); the slab's lattice rows are its own.
             unsafe { sink.add_slab_avx(k, &ctx, (stencils, forces)) };
-        });
+        };
+        // The slabs below the split plane on this thread, those above on another (see
+        // `Window::split_plane`).
+        let (slabs, mid) = (d2.div_ceil(SLAB), self.split_plane() / SLAB);
+        rayon::join(
+            || (0..mid).into_par_iter().for_each(slab),
+            || (mid..slabs).into_par_iter().for_each(slab),
+        );
     }
 
     /// Whether distinct window rows map to distinct rows of a lattice of geometry `g`: the map
@@ -1747,7 +1787,7 @@ impl Window {
         points.len() != self.stencils.len()
             || self.kernel != Some(kernel)
             || points
-                .iter()
+                .par_iter()
                 .zip(&self.stencils)
                 .any(|(p, (_, _, q))| p != q)
     }
@@ -1755,6 +1795,9 @@ impl Window {
     /// Makes the stencils of `points` if those kept are `stale` and sorts the points by the
     /// slabs of `SLAB` z planes that their stencils reach (`slab_points`, `slab_starts`).
     fn slab_lists(&mut self, kernel: Kernel, points: &[[f64; 3]], stale: bool) {
+        if !stale && self.slabs_ready {
+            return;
+        }
         if stale {
             let mut stencils = std::mem::take(&mut self.stencils);
             points
@@ -1804,6 +1847,7 @@ impl Window {
         }
         starts.truncate(n_slabs + 1);
         self.stencils = stencils;
+        self.slabs_ready = true;
     }
 
     fn spread_slabs<T: Real>(
@@ -1873,8 +1917,11 @@ impl Window {
                 // without it spreading took 45-53 us instead of 39-41.
                 let (ptr, len) = (field.as_ptr(), field.len());
                 let mut r = 0;
+                let from = w.split_plane() * w.dims[1];
                 w.for_each_row(nx, |row, _| {
-                    w.prefetch_row_raw(ptr, len, stride, r);
+                    if r >= from {
+                        w.prefetch_row_raw(ptr, len, stride, r);
+                    }
                     r += 1;
                     if let Some(row) = row {
                         forced[row] = ForcedSpan::NONE;

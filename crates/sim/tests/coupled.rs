@@ -99,6 +99,16 @@ fn resume_is_bit_identical_whatever_the_thread_count() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("checksum"), "{e}");
+    // So is one of the first format (another vertex numbering), by name.
+    bytes[..8].copy_from_slice(b"SQZCKPT1");
+    std::fs::write(part.join("checkpoint.bin"), &bytes).unwrap();
+    let e = run_in(&cfg, &part, Start::Resume, 1)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("numbered the capsule's vertices differently"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&full);
     let _ = std::fs::remove_dir_all(&part);
 }

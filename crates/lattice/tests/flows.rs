@@ -510,6 +510,24 @@ const WALL_AND_WRAP_ROWS: [((usize, usize), std::ops::Range<usize>); 5] = [
     ((0, 8), 0..8),
 ];
 
+/// Adds the same random force to both lattices at every fluid node of `WALL_AND_WRAP_ROWS`.
+fn add_the_same_forces<T: Real>(
+    a: &mut Lattice<T>,
+    b: &mut Lattice<T>,
+    rnd: &mut impl FnMut() -> f64,
+) {
+    for ((y, z), xs) in WALL_AND_WRAP_ROWS {
+        for x in xs {
+            let node = a.index(x, y, z);
+            if !a.is_solid(node) {
+                let f = [rnd(), rnd(), rnd()];
+                a.add_force(node, f);
+                b.add_force(node, f);
+            }
+        }
+    }
+}
+
 /// A lattice that consumes its field (`set_consume_field`) steps exactly as one that keeps it,
 /// and is left with a zero field: on mid-row spans, across the x wrap and next to the neck walls
 /// (the edge-node path), in both AA phases and A-B, f64 and f32. Writing the field again marks it
@@ -523,21 +541,11 @@ fn consumed_field_steps_the_same_and_is_left_zero() {
         );
         eat.set_consume_field(true);
         let mut rnd = force_source(11);
-        let rows = WALL_AND_WRAP_ROWS;
         for step in 0..5 {
             keep.clear_force_field();
             eat.clear_force_field();
             assert!(eat.field_is_zero() && keep.field_is_zero());
-            for ((y, z), xs) in rows.clone() {
-                for x in xs {
-                    let node = eat.index(x, y, z);
-                    if !eat.is_solid(node) {
-                        let f = [rnd(), rnd(), rnd()];
-                        eat.add_force(node, f);
-                        keep.add_force(node, f);
-                    }
-                }
-            }
+            add_the_same_forces(&mut eat, &mut keep, &mut rnd);
             assert!(!eat.field_is_zero(), "a written field is not zero");
             eat.step();
             keep.step();
@@ -589,16 +597,7 @@ fn a_split_sweep_steps_the_same() {
                 for step in 0..4 {
                     cut.clear_force_field();
                     whole.clear_force_field();
-                    for ((y, z), xs) in WALL_AND_WRAP_ROWS {
-                        for x in xs {
-                            let node = cut.index(x, y, z);
-                            if !cut.is_solid(node) {
-                                let f = [rnd(), rnd(), rnd()];
-                                cut.add_force(node, f);
-                                whole.add_force(node, f);
-                            }
-                        }
-                    }
+                    add_the_same_forces(&mut cut, &mut whole, &mut rnd);
                     pool.install(|| cut.step());
                     whole.step();
                     assert!(

@@ -223,6 +223,107 @@ struct RefFace {
     area0: f64,
 }
 
+/// The strain law's constants for one evaluation (the divisions done once: a division per
+/// face and term was a fifth of the term's time).
+#[derive(Clone, Copy)]
+struct StrainConsts {
+    law: StrainLaw,
+    ks12: f64,
+    ka12: f64,
+    ks6: f64,
+    ka6: f64,
+}
+
+impl StrainConsts {
+    fn new(m: &Moduli) -> Self {
+        let (ks, ka) = (m.kappa_s, m.kappa_alpha);
+        StrainConsts {
+            law: m.law,
+            ks12: ks / 12.0,
+            ka12: ka / 12.0,
+            ks6: ks / 6.0,
+            ka6: ka / 6.0,
+        }
+    }
+
+    /// A face's strain energy `A0 w` and `d1 = dE/de1`, `d2 = dE/de2` for its edge vectors
+    /// `e1 = x1 - x0`, `e2 = x2 - x0` (so the force is `-d1` at x1, `-d2` at x2, `d1 + d2` at x0).
+    #[inline(always)]
+    fn face(&self, r: &RefFace, e1: Vec3, e2: Vec3) -> (f64, Vec3, Vec3) {
+        let (g11, g12, g22) = (dot(e1, e1), dot(e1, e2), dot(e2, e2));
+        // I1 + 2 = tr(G^-1 g), I2 + 1 = det g / det G.
+        let tr = r.a * g11 + 2.0 * r.b * g12 + r.c * g22;
+        let j2 = (g11 * g22 - g12 * g12) * r.inv_det;
+        let inv1 = tr - 2.0;
+        let inv2 = j2 - 1.0;
+        let (w, w1, w2) = match self.law {
+            StrainLaw::Skalak => (
+                self.ks12 * (inv1 * inv1 + 2.0 * inv1 - 2.0 * inv2) + self.ka12 * inv2 * inv2,
+                self.ks6 * (inv1 + 1.0),
+                self.ka6 * inv2 - self.ks6,
+            ),
+            StrainLaw::NeoHookean => {
+                let inv_j2 = 1.0 / j2;
+                (
+                    self.ks6 * (inv1 - 1.0 + inv_j2),
+                    self.ks6,
+                    -self.ks6 * inv_j2 * inv_j2,
+                )
+            }
+        };
+        // d tr / d e1 = 2 a e1 + 2 b e2, d tr / d e2 = 2 b e1 + 2 c e2;
+        // d det g / d e1 = 2 g22 e1 - 2 g12 e2, d det g / d e2 = 2 g11 e2 - 2 g12 e1.
+        let s1 = 2.0 * r.area0 * w1;
+        let s2 = 2.0 * r.area0 * w2 * r.inv_det;
+        let c11 = s1 * r.a + s2 * g22;
+        let c12 = s1 * r.b - s2 * g12;
+        let c22 = s1 * r.c + s2 * g11;
+        let d1 = std::array::from_fn(|d| c11 * e1[d] + c12 * e2[d]);
+        let d2 = std::array::from_fn(|d| c12 * e1[d] + c22 * e2[d]);
+        (r.area0 * w, d1, d2)
+    }
+}
+
+/// What [`Membrane::julicher_prepare`] sums over the faces and vertices.
+#[derive(Clone, Copy, Default)]
+struct FaceSums {
+    bending: f64,
+    area: f64,
+    volume: f64,
+    area_local: f64,
+}
+
+/// The penalties' per-face coefficients for [`Membrane::face_forces`]: `pv = dE_V/dV`,
+/// `pa = dE_A/dA`, `kl = kappa_a_local`.
+#[derive(Clone, Copy, Default)]
+struct FaceCoefs {
+    pv: f64,
+    pa: f64,
+    kl: f64,
+}
+
+/// Defines `$name`, which runs the method `$body` compiled for AVX where the machine has it
+/// (three-operand instructions; no FMA, so the same roundings and the same bits as the
+/// baseline build), else as built.
+macro_rules! avx_twin {
+    ($name:ident, $avx:ident, $body:ident, ($($arg:ident: $ty:ty),*) -> $ret:ty) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx")]
+        unsafe fn $avx(&self, $($arg: $ty),*) -> $ret {
+            self.$body($($arg),*)
+        }
+
+        fn $name(&self, $($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx") {
+                // SAFETY: the instruction set was detected at run time.
+                return unsafe { self.$avx($($arg),*) };
+            }
+            self.$body($($arg),*)
+        }
+    };
+}
+
 /// Scratch buffers for one force evaluation; reused so the hot path does not allocate.
 #[derive(Default, Debug, Clone)]
 pub struct Workspace {
@@ -510,6 +611,16 @@ impl Membrane {
         let mut e = Energies::default();
         let strain_on = on[0] && (m.kappa_s != 0.0 || m.kappa_alpha != 0.0);
         let bending_on = on[1] && m.kappa_b != 0.0;
+        if let (Some(f), true, true) = (
+            f.as_deref_mut(),
+            on == [true; 5] && bending_on,
+            matches!(
+                m.bending,
+                BendingModel::Julicher { .. } | BendingModel::JulicherReference
+            ),
+        ) {
+            return self.fused(x, f, ws);
+        }
         let (strain, bending, penalties) = if let (Some(f), true) = (f.as_deref_mut(), bending_on) {
             // Bending (the costliest term) into its own buffer, side by side with the strain
             // and penalty terms, then added: the same sums in the same order whatever the
@@ -585,50 +696,16 @@ impl Membrane {
     }
 
     fn strain_term(&self, x: &[[f64; 3]], mut f: Option<&mut [[f64; 3]]>) -> f64 {
-        let ks = self.moduli.kappa_s;
-        let ka = self.moduli.kappa_alpha;
-        let law = self.moduli.law;
-        // The law's constant factors, divided once (a division per face and term was a fifth
-        // of the term's time).
-        let (ks12, ka12, ks6, ka6) = (ks / 12.0, ka / 12.0, ks / 6.0, ka / 6.0);
+        let law = StrainConsts::new(&self.moduli);
         let mut energy = 0.0;
         for (face, r) in self.faces.iter().zip(&self.ref_faces) {
             let [i0, i1, i2] = face.map(|i| i as usize);
             let (x0, x1, x2) = (x[i0], x[i1], x[i2]);
             let e1 = sub(x1, x0);
             let e2 = sub(x2, x0);
-            let (g11, g12, g22) = (dot(e1, e1), dot(e1, e2), dot(e2, e2));
-            // I1 + 2 = tr(G^-1 g), I2 + 1 = det g / det G.
-            let tr = r.a * g11 + 2.0 * r.b * g12 + r.c * g22;
-            let j2 = (g11 * g22 - g12 * g12) * r.inv_det;
-            let inv1 = tr - 2.0;
-            let inv2 = j2 - 1.0;
-            let (w, w1, w2) = match law {
-                StrainLaw::Skalak => (
-                    ks12 * (inv1 * inv1 + 2.0 * inv1 - 2.0 * inv2) + ka12 * inv2 * inv2,
-                    ks6 * (inv1 + 1.0),
-                    ka6 * inv2 - ks6,
-                ),
-                StrainLaw::NeoHookean => {
-                    let inv_j2 = 1.0 / j2;
-                    (ks6 * (inv1 - 1.0 + inv_j2), ks6, -ks6 * inv_j2 * inv_j2)
-                }
-            };
-            energy += r.area0 * w;
+            let (w, d1, d2) = law.face(r, e1, e2);
+            energy += w;
             if let Some(f) = f.as_deref_mut() {
-                // d tr / d e1 = 2 a e1 + 2 b e2, d tr / d e2 = 2 b e1 + 2 c e2;
-                // d det g / d e1 = 2 g22 e1 - 2 g12 e2, d det g / d e2 = 2 g11 e2 - 2 g12 e1.
-                let s1 = 2.0 * r.area0 * w1;
-                let s2 = 2.0 * r.area0 * w2 * r.inv_det;
-                let c11 = s1 * r.a + s2 * g22;
-                let c12 = s1 * r.b - s2 * g12;
-                let c22 = s1 * r.c + s2 * g11;
-                let mut d1 = [0.0; 3];
-                axpy(&mut d1, c11, e1);
-                axpy(&mut d1, c12, e2);
-                let mut d2 = [0.0; 3];
-                axpy(&mut d2, c12, e1);
-                axpy(&mut d2, c22, e2);
                 for d in 0..3 {
                     f[i1][d] -= d1[d];
                     f[i2][d] -= d2[d];
@@ -731,7 +808,25 @@ impl Membrane {
 
     #[inline(always)]
     fn julicher(&self, x: &[[f64; 3]], f: Option<&mut [[f64; 3]]>, ws: &mut Workspace) -> f64 {
+        let sums = self.julicher_prepare(x, ws);
+        let Some(f) = f else {
+            return sums.bending;
+        };
+        self.hinge_forces(x, ws, f);
+        self.face_forces::<false>(x, ws, FaceCoefs::default(), f);
+        sums.bending
+    }
+
+    /// The Jülicher term's passes before its gradient: each face's normal, `1/|n|` and vertex
+    /// areas, each hinge's angle and length, then per vertex the energy, with `dE/dM_v` left in
+    /// `ws.vm` and `dE/dA_v` in `ws.va`. Also sums what the penalties need from the same
+    /// normals: the area `sum |n|/2`, the volume `sum a.n/6` (`a.((b - a) x (c - a)) =
+    /// a.(b x c)`) and, with `kappa_a_local`, the local-area energy.
+    #[inline(always)]
+    fn julicher_prepare(&self, x: &[[f64; 3]], ws: &mut Workspace) -> FaceSums {
         let kb = self.moduli.kappa_b;
+        let kl = self.moduli.kappa_a_local;
+        ws.ensure(x.len(), self.edges.len());
         ws.ensure_faces(self.faces.len());
         let Workspace {
             vm,
@@ -742,12 +837,24 @@ impl Membrane {
             ..
         } = ws;
         va.iter_mut().for_each(|v| *v = 0.0);
-        for (face, out) in self.faces.iter().zip(normal.iter_mut()) {
+        let (mut area2, mut vol6, mut local) = (0.0, 0.0, 0.0);
+        for ((face, r), out) in self
+            .faces
+            .iter()
+            .zip(&self.ref_faces)
+            .zip(normal.iter_mut())
+        {
             let [a, b, c] = face.map(|i| x[i as usize]);
             let n = cross(sub(b, a), sub(c, a));
-            let r = norm(n);
-            *out = [n[0], n[1], n[2], 1.0 / r];
-            let third = r / 6.0;
+            let len = norm(n);
+            *out = [n[0], n[1], n[2], 1.0 / len];
+            area2 += len;
+            vol6 += dot(a, n);
+            if kl != 0.0 {
+                let d = 0.5 * len - r.area0;
+                local += d * d / r.area0;
+            }
+            let third = len / 6.0;
             for &v in face {
                 va[v as usize] += third;
             }
@@ -780,9 +887,25 @@ impl Membrane {
             *m = 2.0 * kb * d;
             *a = 0.5 * kb * (c0 * c0 - two_h * two_h);
         }
-        let Some(f) = f else {
-            return energy;
-        };
+        FaceSums {
+            bending: energy,
+            area: 0.5 * area2,
+            volume: vol6 / 6.0,
+            area_local: 0.5 * kl * local,
+        }
+    }
+
+    /// `f += -dE/dx` of the Jülicher term through the hinges' angles and lengths (after
+    /// [`Membrane::julicher_prepare`]).
+    #[inline(always)]
+    fn hinge_forces(&self, x: &[[f64; 3]], ws: &Workspace, f: &mut [[f64; 3]]) {
+        let Workspace {
+            vm,
+            theta,
+            len,
+            normal,
+            ..
+        } = ws;
         for (((e, ef), &th), &l) in self
             .edges
             .iter()
@@ -814,11 +937,140 @@ impl Membrane {
                 f[ll][d] += gl;
             }
         }
-        for (face, nr) in self.faces.iter().zip(normal.iter()) {
-            let t = face.iter().map(|&v| va[v as usize]).sum::<f64>() / 3.0;
-            add_area_gradient_with(x, face, [nr[0], nr[1], nr[2]], nr[3], -t, f);
+    }
+
+    /// `f += -dE/dx` of everything that a face's area and normal carry, one pass over the
+    /// faces (after [`Membrane::julicher_prepare`]): the Jülicher term through the vertex
+    /// areas, `-(t + pa + kl (A_f - A0_f)/A0_f) dA_f/dx` with `t` the mean of the face's
+    /// `dE/dA_v`; the volume penalty, `-pv dV/dx`, where `dV/dx_v = sum_{faces at v} n/6`
+    /// (the triple-product form `sum (b x c)/6` differs from it by `x_v x sum (c - b) = 0`
+    /// over the closed fan around v); and with `STRAIN` the strain term. Returns the strain
+    /// energy.
+    #[inline(always)]
+    fn face_forces<const STRAIN: bool>(
+        &self,
+        x: &[[f64; 3]],
+        ws: &Workspace,
+        k: FaceCoefs,
+        f: &mut [[f64; 3]],
+    ) -> f64 {
+        let law = StrainConsts::new(&self.moduli);
+        let sv = -k.pv / 6.0;
+        let mut energy = 0.0;
+        for ((face, r), nr) in self.faces.iter().zip(&self.ref_faces).zip(&ws.normal) {
+            let [ia, ib, ic] = face.map(|i| i as usize);
+            let (a, b, c) = (x[ia], x[ib], x[ic]);
+            let (e1, e2) = (sub(b, a), sub(c, a));
+            let n = [nr[0], nr[1], nr[2]];
+            let mut t = (ws.va[ia] + ws.va[ib] + ws.va[ic]) / 3.0 + k.pa;
+            if k.kl != 0.0 {
+                t += k.kl * (0.5 / nr[3] - r.area0) / r.area0;
+            }
+            // dA/dx_a = n x (c - b)/(2|n|), dA/dx_b = n x (a - c)/(2|n|), dA/dx_c = n x (b - a)/(2|n|).
+            let s = -0.5 * t * nr[3];
+            let (m1, m2) = (cross(n, e1), cross(n, e2));
+            let (mut fa, mut fb, mut fc) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+            for d in 0..3 {
+                fa[d] = s * (m2[d] - m1[d]) + sv * n[d];
+                fb[d] = -s * m2[d] + sv * n[d];
+                fc[d] = s * m1[d] + sv * n[d];
+            }
+            if STRAIN {
+                let (w, d1, d2) = law.face(r, e1, e2);
+                energy += w;
+                for d in 0..3 {
+                    fa[d] += d1[d] + d2[d];
+                    fb[d] -= d1[d];
+                    fc[d] -= d2[d];
+                }
+            }
+            for d in 0..3 {
+                f[ia][d] += fa[d];
+                f[ib][d] += fb[d];
+                f[ic][d] += fc[d];
+            }
         }
         energy
+    }
+
+    avx_twin!(prepare_dispatch, prepare_avx, julicher_prepare, (x: &[[f64; 3]], ws: &mut Workspace) -> FaceSums);
+    avx_twin!(hinges_dispatch, hinges_avx, hinge_forces, (x: &[[f64; 3]], ws: &Workspace, f: &mut [[f64; 3]]) -> ());
+    avx_twin!(faces_strain, faces_strain_avx, face_forces_strain, (x: &[[f64; 3]], ws: &Workspace, k: FaceCoefs, f: &mut [[f64; 3]]) -> f64);
+    avx_twin!(faces_plain, faces_plain_avx, face_forces_plain, (x: &[[f64; 3]], ws: &Workspace, k: FaceCoefs, f: &mut [[f64; 3]]) -> f64);
+
+    #[inline(always)]
+    fn face_forces_strain(
+        &self,
+        x: &[[f64; 3]],
+        ws: &Workspace,
+        k: FaceCoefs,
+        f: &mut [[f64; 3]],
+    ) -> f64 {
+        self.face_forces::<true>(x, ws, k, f)
+    }
+
+    #[inline(always)]
+    fn face_forces_plain(
+        &self,
+        x: &[[f64; 3]],
+        ws: &Workspace,
+        k: FaceCoefs,
+        f: &mut [[f64; 3]],
+    ) -> f64 {
+        self.face_forces::<false>(x, ws, k, f)
+    }
+
+    /// Every term and its forces in one evaluation, for the Jülicher bending models: the
+    /// Jülicher passes give the face normals, the area and the volume, from which the
+    /// penalties follow without passes of their own; then the hinges' forces (into the
+    /// workspace's buffer) and the faces' forces (strain, area, volume, into `f`) side by side,
+    /// summed in a fixed order. The same energies and forces as the terms evaluated one by one
+    /// (to rounding; `total_force_is_sum_of_terms`).
+    fn fused(&self, x: &[[f64; 3]], f: &mut [[f64; 3]], ws: &mut Workspace) -> Energies {
+        let m = &self.moduli;
+        let sums = self.prepare_dispatch(x, ws);
+        let pv = m.kappa_v * (sums.volume - self.v0) / self.v0;
+        let pa = m.kappa_a * (sums.area - self.a0) / self.a0;
+        let coefs = FaceCoefs {
+            pv,
+            pa,
+            kl: m.kappa_a_local,
+        };
+        let mut bend = std::mem::take(&mut ws.bend);
+        bend.clear();
+        bend.resize(x.len(), [0.0; 3]);
+        let strain_on = m.kappa_s != 0.0 || m.kappa_alpha != 0.0;
+        // The hinges on the calling thread; the faces are left for a free thread to take
+        // (in a coupled step, the one that has fitted the window by then).
+        let wsr: &Workspace = ws;
+        let ((), strain) = rayon::join(
+            || self.hinges_dispatch(x, wsr, &mut bend),
+            || {
+                if strain_on {
+                    self.faces_strain(x, wsr, coefs, f)
+                } else {
+                    self.faces_plain(x, wsr, coefs, f)
+                }
+            },
+        );
+        for (f, b) in f.iter_mut().zip(&bend) {
+            for d in 0..3 {
+                f[d] += b[d];
+            }
+        }
+        ws.bend = bend;
+        let mut e = Energies {
+            strain,
+            bending: sums.bending,
+            volume: 0.5 * m.kappa_v * (sums.volume - self.v0).powi(2) / self.v0,
+            area: 0.5 * m.kappa_a * (sums.area - self.a0).powi(2) / self.a0,
+            area_local: sums.area_local,
+            mesh_area: sums.area,
+            mesh_volume: sums.volume,
+            total: 0.0,
+        };
+        e.total = e.strain + e.bending + e.volume + e.area + e.area_local;
+        e
     }
 
     /// Volume, global-area and local-area penalties; returns `(E_V, E_A, E_a, A, V)`.

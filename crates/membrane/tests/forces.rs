@@ -71,28 +71,61 @@ fn every_term_is_minus_fd_gradient() {
     }
 }
 
+/// The total force (for the Jülicher models one fused evaluation, with the penalties taken
+/// from the bending's face normals) equals the sum of the terms evaluated one by one, for
+/// every bending model and strain law, with all moduli on and with some switched off.
 #[test]
 fn total_force_is_sum_of_terms() {
-    let (mesh, m) = sphere_membrane(3, all_moduli(StrainLaw::Skalak, MODELS[1]));
-    let x = perturbed(&mesh, 0.1, 99);
+    for law in [StrainLaw::Skalak, StrainLaw::NeoHookean] {
+        for bending in MODELS {
+            for off in [None, Some(0), Some(1), Some(2)] {
+                let mut moduli = all_moduli(law, bending);
+                match off {
+                    Some(0) => (moduli.kappa_s, moduli.kappa_alpha) = (0.0, 0.0),
+                    Some(1) => (moduli.kappa_a, moduli.kappa_a_local) = (0.0, 0.0),
+                    Some(2) => moduli.kappa_v = 0.0,
+                    _ => {}
+                }
+                let what = format!("{law:?} {bending:?} off {off:?}");
+                let (mesh, m) = sphere_membrane(3, moduli);
+                let x = perturbed(&mesh, 0.1, 99);
+                total_equals_terms(&m, &x, &what);
+            }
+        }
+    }
+}
+
+fn total_equals_terms(m: &Membrane, x: &[[f64; 3]], what: &str) {
     let n = x.len();
     let mut total = vec![[0.0; 3]; n];
-    let e = m.forces(&x, &mut total);
+    let e = m.forces(x, &mut total);
     let mut sum = vec![[0.0; 3]; n];
     let mut esum = 0.0;
     let mut f = vec![[0.0; 3]; n];
     for term in Term::ALL {
-        esum += m.term_forces(term, &x, &mut f);
+        let et = m.term_forces(term, x, &mut f);
+        let ef = match term {
+            Term::Strain => e.strain,
+            Term::Bending => e.bending,
+            Term::Volume => e.volume,
+            Term::Area => e.area,
+            Term::AreaLocal => e.area_local,
+        };
+        assert!(
+            (ef - et).abs() <= 1e-12 * et.abs(),
+            "{what} {term:?}: energy {ef} in the total, {et} alone"
+        );
+        esum += et;
         for v in 0..n {
             for d in 0..3 {
                 sum[v][d] += f[v][d];
             }
         }
     }
-    assert!((e.total - esum).abs() <= 1e-12 * esum);
+    assert!((e.total - esum).abs() <= 1e-12 * esum, "{what}");
     // add_forces accumulates on top of what is in the buffer.
     let mut acc = vec![[1.0, -2.0, 0.5]; n];
-    let e2 = m.add_forces(&x, &mut acc);
+    let e2 = m.add_forces(x, &mut acc);
     assert_eq!(e2, e);
     for v in 0..n {
         let want = [total[v][0] + 1.0, total[v][1] - 2.0, total[v][2] + 0.5];
@@ -103,14 +136,48 @@ fn total_force_is_sum_of_terms() {
     let fmax = max_norm(&total);
     for v in 0..n {
         for d in 0..3 {
-            assert!((total[v][d] - sum[v][d]).abs() <= 1e-12 * fmax);
+            assert!(
+                (total[v][d] - sum[v][d]).abs() <= 1e-12 * fmax,
+                "{what}: vertex {v} component {d}: {} in the total, {} summed",
+                total[v][d],
+                sum[v][d]
+            );
         }
     }
-    assert!(
-        e.strain > 0.0 && e.bending > 0.0 && e.volume > 0.0 && e.area > 0.0 && e.area_local > 0.0
-    );
-    assert!((e.mesh_area - m.area(&x)).abs() < 1e-12 * e.mesh_area);
-    assert!((e.mesh_volume - m.volume(&x)).abs() < 1e-12 * e.mesh_volume);
+    assert!((e.mesh_area - m.area(x)).abs() < 1e-12 * e.mesh_area);
+    assert!((e.mesh_volume - m.volume(x)).abs() < 1e-12 * e.mesh_volume);
+    let all = m.energies(x);
+    assert!((all.total - e.total).abs() <= 1e-12 * e.total, "{what}");
+}
+
+/// The total force is minus the finite-difference gradient of the total energy (the fused
+/// evaluation checked on its own, not only against the terms).
+#[test]
+fn total_force_is_minus_fd_gradient_of_total_energy() {
+    for bending in [MODELS[0], MODELS[1], MODELS[2]] {
+        let (mesh, m) = sphere_membrane(3, all_moduli(StrainLaw::Skalak, bending));
+        let x = perturbed(&mesh, 0.15, 3);
+        let mut f = vec![[0.0; 3]; x.len()];
+        let e = m.forces(&x, &mut f);
+        assert!(e.strain > 0.0 && e.bending > 0.0 && e.volume > 0.0 && e.area > 0.0);
+        assert!(e.area_local > 0.0);
+        let h = 1e-5;
+        let mut xp = x.clone();
+        let mut err: f64 = 0.0;
+        for v in 0..x.len() {
+            for d in 0..3 {
+                let x0 = xp[v][d];
+                xp[v][d] = x0 + h;
+                let ep = m.energies(&xp).total;
+                xp[v][d] = x0 - h;
+                let em = m.energies(&xp).total;
+                xp[v][d] = x0;
+                err = err.max((f[v][d] + (ep - em) / (2.0 * h)).abs());
+            }
+        }
+        let rel = err / max_norm(&f);
+        assert!(rel < 1e-6, "{bending:?}: FD relative error {rel:e}");
+    }
 }
 
 #[test]

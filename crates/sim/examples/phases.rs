@@ -23,6 +23,8 @@ fn main() {
         let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
         let geom = geom.resolve().unwrap();
         let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
+        // As in a run's steps between samples.
+        sim.fluid.set_consume_field(true);
         let s = Instant::now();
         rayon::scope(|_| {
             for _ in 0..n {

@@ -96,6 +96,49 @@ pub struct Coupled {
     pub times: PhaseTimes,
 }
 
+/// Runs `work` on the rayon pool (on the calling thread when it is one of the pool's) with the
+/// pool's other threads kept awake until it returns.
+///
+/// A rayon thread that finds no work for a few tens of microseconds goes to sleep, and waking
+/// it costs about 30-40 µs on a virtual machine (its virtual CPU halts). A coupled step is a
+/// chain of parallel phases of 30-100 µs with short serial stretches between them, so without
+/// this the other thread slept through many of them: in `phases -- steps`, 20-50 % of the
+/// window fits that should have run beside the membrane forces ran after them on the calling
+/// thread, and the coupling outside the sweep cost 0.22-0.26 ms instead of 0.18-0.20 ms
+/// (2 threads, paper domain). Each other thread takes a job that asks the pool for work
+/// (`rayon::yield_now`) until `work` is done, so it picks up each phase's half as soon as it is
+/// offered; a job taken by the calling thread itself returns at once. No value depends on it.
+pub fn with_pool_awake<R: Send>(work: impl FnOnce() -> R + Send) -> R {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    /// Ends the waiting jobs also when `work` panics (the scope waits for them).
+    struct Done<'a>(&'a AtomicBool);
+    impl Drop for Done<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Release);
+        }
+    }
+    let others = rayon::current_num_threads().saturating_sub(1);
+    let done = AtomicBool::new(false);
+    rayon::scope(|s| {
+        let caller = rayon::current_thread_index();
+        let done = &done;
+        for _ in 0..others {
+            s.spawn(move |_| {
+                if rayon::current_thread_index() == caller {
+                    return;
+                }
+                while !done.load(Ordering::Acquire) {
+                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                        std::hint::spin_loop();
+                    }
+                }
+            });
+        }
+        let _done = Done(done);
+        work()
+    })
+}
+
 fn unstable(step: u64, cause: String) -> SimError {
     SimError::Unstable {
         step,
@@ -231,13 +274,10 @@ impl Coupled {
     /// The step's half-dozen parallel phases are short (tens of microseconds): called from a
     /// thread outside the rayon pool, each would be handed to the pool and waited for, one
     /// wake-up per phase. The whole step is handed over once instead, and its phases then run
-    /// on the pool's own threads.
+    /// on the pool's own threads, which [`with_pool_awake`] keeps from falling asleep between
+    /// the phases.
     pub fn step(&mut self) -> Result<(), SimError> {
-        if rayon::current_thread_index().is_some() {
-            self.step_on_pool()
-        } else {
-            rayon::scope(|_| self.step_on_pool())
-        }
+        with_pool_awake(|| self.step_on_pool())
     }
 
     fn step_on_pool(&mut self) -> Result<(), SimError> {

@@ -204,3 +204,30 @@ fn consuming_the_force_field_changes_no_value() {
         assert!(raw(&keep) == raw(&eat), "step {step}: populations differ");
     }
 }
+
+/// Keeping the pool awake over a step: the work's value comes back, from inside and from
+/// outside the pool, with one thread and with three; a panic inside the work reaches the caller
+/// (and does not leave the waiting jobs spinning: the pool is usable afterwards).
+#[test]
+fn keeping_the_pool_awake_returns_the_value_and_the_panic() {
+    use rayon::prelude::*;
+    use squeeze_sim::coupled::with_pool_awake;
+    for threads in [1, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let sum = || (0..10_000u64).into_par_iter().sum::<u64>();
+        assert_eq!(pool.install(|| with_pool_awake(sum)), 49_995_000);
+        pool.install(|| {
+            // Nested, and called from outside the pool (the global pool) as well.
+            assert_eq!(with_pool_awake(|| with_pool_awake(sum)), 49_995_000);
+        });
+        assert_eq!(with_pool_awake(sum), 49_995_000);
+        let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pool.install(|| with_pool_awake(|| -> u64 { panic!("inside the work") }))
+        }));
+        assert!(caught.is_err());
+        assert_eq!(pool.install(|| with_pool_awake(sum)), 49_995_000);
+    }
+}

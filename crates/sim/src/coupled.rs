@@ -107,7 +107,9 @@ pub struct Coupled {
 /// thread, and the coupling outside the sweep cost 0.22-0.26 ms instead of 0.18-0.20 ms
 /// (2 threads, paper domain). Each other thread takes a job that asks the pool for work
 /// (`rayon::yield_now`) until `work` is done, so it picks up each phase's half as soon as it is
-/// offered; a job taken by the calling thread itself returns at once. No value depends on it.
+/// offered; a job taken by the calling thread itself returns at once. Between jobs it yields
+/// to the operating system, so that pools sharing cores (more threads than cores) lose little
+/// to it. No value depends on it.
 pub fn with_pool_awake<R: Send>(work: impl FnOnce() -> R + Send) -> R {
     use std::sync::atomic::{AtomicBool, Ordering};
     /// Ends the waiting jobs also when `work` panics (the scope waits for them).
@@ -129,7 +131,9 @@ pub fn with_pool_awake<R: Send>(work: impl FnOnce() -> R + Send) -> R {
                 }
                 while !done.load(Ordering::Acquire) {
                     if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                        std::hint::spin_loop();
+                        // (To the OS, not a spin: a thread of another pool that shares the
+                        // core gets it, and with none the call returns at once.)
+                        std::thread::yield_now();
                     }
                 }
             });

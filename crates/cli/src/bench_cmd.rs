@@ -265,7 +265,7 @@ fn coupled(c: CoupledBench) -> anyhow::Result<()> {
             o.steps
         );
         println!(
-            "  coupled step {:.3} ms; bare fluid step {:.3} ms (+{:.1} %); the coupled run's own lattice unforced {:.3} ms (+{:.1} %)",
+            "  coupled step {:.3} ms; bare fluid step {:.3} ms ({:+.1} %); the coupled run's own lattice unforced {:.3} ms ({:+.1} %)",
             ms(o.coupled_step),
             ms(o.fluid_step),
             100.0 * o.overhead,
@@ -305,7 +305,7 @@ fn trials(
         let o = squeeze_sim::bench::coupled_overhead(geom, fluid, container, c.steps, c.repeats)?;
         if !c.json {
             println!(
-                "trial {}: coupled {:.3} ms, bare {:.3} ms (+{:.1} %), own lattice {:.3} ms (+{:.1} %), coupling {:.3} ms",
+                "trial {}: coupled {:.3} ms, bare {:.3} ms ({:+.1} %), own lattice {:.3} ms ({:+.1} %), coupling {:.3} ms",
                 t + 1,
                 o.coupled_step * 1e3,
                 o.fluid_step * 1e3,
@@ -350,7 +350,7 @@ fn trials(
         return Ok(());
     }
     println!(
-        "median over {} trials: +{:.1} % against the bare lattice ({wb} of them within +10 %), +{:.1} % against the own lattice ({wo} within)",
+        "median over {} trials: {:+.1} % against the bare lattice ({wb} of them within +10 %), {:+.1} % against the own lattice ({wo} within)",
         c.trials,
         100.0 * bare,
         100.0 * own
@@ -362,7 +362,7 @@ fn trials(
     ]) {
         if n > 0 {
             println!(
-                "  {what}: {n} trials, median +{:.1} % against the bare lattice ({w} within +10 %)",
+                "  {what}: {n} trials, median {:+.1} % against the bare lattice ({w} within +10 %)",
                 100.0 * m
             );
         }

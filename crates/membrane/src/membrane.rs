@@ -813,7 +813,7 @@ impl Membrane {
             return sums.bending;
         };
         self.hinge_forces(x, ws, f);
-        self.face_forces::<false>(x, ws, FaceCoefs::default(), f);
+        self.face_forces(x, ws, FaceCoefs::default(), false, f);
         sums.bending
     }
 
@@ -944,14 +944,15 @@ impl Membrane {
     /// areas, `-(t + pa + kl (A_f - A0_f)/A0_f) dA_f/dx` with `t` the mean of the face's
     /// `dE/dA_v`; the volume penalty, `-pv dV/dx`, where `dV/dx_v = sum_{faces at v} n/6`
     /// (the triple-product form `sum (b x c)/6` differs from it by `x_v x sum (c - b) = 0`
-    /// over the closed fan around v); and with `STRAIN` the strain term. Returns the strain
+    /// over the closed fan around v); and with `strain` the strain term. Returns the strain
     /// energy.
     #[inline(always)]
-    fn face_forces<const STRAIN: bool>(
+    fn face_forces(
         &self,
         x: &[[f64; 3]],
         ws: &Workspace,
         k: FaceCoefs,
+        strain: bool,
         f: &mut [[f64; 3]],
     ) -> f64 {
         let law = StrainConsts::new(&self.moduli);
@@ -975,7 +976,7 @@ impl Membrane {
                 fb[d] = -s * m2[d] + sv * n[d];
                 fc[d] = s * m1[d] + sv * n[d];
             }
-            if STRAIN {
+            if strain {
                 let (w, d1, d2) = law.face(r, e1, e2);
                 energy += w;
                 for d in 0..3 {
@@ -995,30 +996,7 @@ impl Membrane {
 
     avx_twin!(prepare_dispatch, prepare_avx, julicher_prepare, (x: &[[f64; 3]], ws: &mut Workspace) -> FaceSums);
     avx_twin!(hinges_dispatch, hinges_avx, hinge_forces, (x: &[[f64; 3]], ws: &Workspace, f: &mut [[f64; 3]]) -> ());
-    avx_twin!(faces_strain, faces_strain_avx, face_forces_strain, (x: &[[f64; 3]], ws: &Workspace, k: FaceCoefs, f: &mut [[f64; 3]]) -> f64);
-    avx_twin!(faces_plain, faces_plain_avx, face_forces_plain, (x: &[[f64; 3]], ws: &Workspace, k: FaceCoefs, f: &mut [[f64; 3]]) -> f64);
-
-    #[inline(always)]
-    fn face_forces_strain(
-        &self,
-        x: &[[f64; 3]],
-        ws: &Workspace,
-        k: FaceCoefs,
-        f: &mut [[f64; 3]],
-    ) -> f64 {
-        self.face_forces::<true>(x, ws, k, f)
-    }
-
-    #[inline(always)]
-    fn face_forces_plain(
-        &self,
-        x: &[[f64; 3]],
-        ws: &Workspace,
-        k: FaceCoefs,
-        f: &mut [[f64; 3]],
-    ) -> f64 {
-        self.face_forces::<false>(x, ws, k, f)
-    }
+    avx_twin!(faces_dispatch, faces_avx, face_forces, (x: &[[f64; 3]], ws: &Workspace, k: FaceCoefs, strain: bool, f: &mut [[f64; 3]]) -> f64);
 
     /// Every term and its forces in one evaluation, for the Jülicher bending models: the
     /// Jülicher passes give the face normals, the area and the volume, from which the
@@ -1045,13 +1023,7 @@ impl Membrane {
         let wsr: &Workspace = ws;
         let ((), strain) = rayon::join(
             || self.hinges_dispatch(x, wsr, &mut bend),
-            || {
-                if strain_on {
-                    self.faces_strain(x, wsr, coefs, f)
-                } else {
-                    self.faces_plain(x, wsr, coefs, f)
-                }
-            },
+            || self.faces_dispatch(x, wsr, coefs, strain_on, f),
         );
         for (f, b) in f.iter_mut().zip(&bend) {
             for d in 0..3 {

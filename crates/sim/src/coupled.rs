@@ -102,10 +102,11 @@ pub struct Coupled {
 /// A rayon thread that finds no work for a few tens of microseconds goes to sleep, and waking
 /// it costs about 30-40 µs on a virtual machine (its virtual CPU halts). A coupled step is a
 /// chain of parallel phases of 30-100 µs with short serial stretches between them, so without
-/// this the other thread slept through many of them: in `phases -- steps`, 20-50 % of the
-/// window fits that should have run beside the membrane forces ran after them on the calling
-/// thread, and the coupling outside the sweep cost 0.22-0.26 ms instead of 0.18-0.20 ms
-/// (2 threads, paper domain). Each other thread takes a job that asks the pool for work
+/// this the other thread slept through many of them: in `phases -- steps`, the window fit that
+/// should run beside the membrane forces started 12-107 µs into the phase (3-5 µs now) and in
+/// 2-52 % of the steps ran after them on the calling thread, and the coupling outside the sweep
+/// cost 0.215-0.257 ms instead of 0.180-0.199 ms (`squeeze bench coupled`, 2 threads, paper
+/// domain, alternating runs). Each other thread takes a job that asks the pool for work
 /// (`rayon::yield_now`) until `work` is done, so it picks up each phase's half as soon as it is
 /// offered; a job taken by the calling thread itself returns at once. Between jobs it yields
 /// to the operating system, so that pools sharing cores (more threads than cores) lose little

@@ -111,6 +111,14 @@ pub struct Coupled {
 /// offered; a job taken by the calling thread itself returns at once. Between jobs it yields
 /// to the operating system, so that pools sharing cores (more threads than cores) lose little
 /// to it. No value depends on it.
+///
+/// No waiting job can be taken by a thread that is inside one of the work's jobs: thieves
+/// take the oldest job of a queue first, and the waiting jobs are queued before the work
+/// starts. The same order limits it on three or more threads: the first thread to wake takes
+/// the other waiting jobs itself (one inside the other), so one other thread is kept awake and
+/// the rest sleep and are woken as without it. (Making each wait in a job of its own, with a
+/// first job that takes no work until the others have a thread, could not be tested reliably
+/// on two cores: with three threads the third often had no core within the wait.)
 pub fn with_pool_awake<R: Send>(work: impl FnOnce() -> R + Send) -> R {
     use std::sync::atomic::{AtomicBool, Ordering};
     /// Ends the waiting jobs also when `work` panics (the scope waits for them).

@@ -1134,24 +1134,10 @@ fn pick(e: &Energies, term: Term) -> f64 {
 /// `f += s * dA_face/dx` with `dA/dx_a = n̂ × (x_c - x_b) / 2` (and cyclic).
 #[inline]
 fn add_area_gradient(x: &[[f64; 3]], face: &[u32; 3], s: f64, f: &mut [[f64; 3]]) {
-    let [a, b, c] = face.map(|i| x[i as usize]);
-    let n = cross(sub(b, a), sub(c, a));
-    add_area_gradient_with(x, face, n, 1.0 / norm(n), s, f);
-}
-
-/// [`add_area_gradient`] given the face's normal `n = (b - a) × (c - a)` and `1/|n|`.
-#[inline(always)]
-fn add_area_gradient_with(
-    x: &[[f64; 3]],
-    face: &[u32; 3],
-    n: Vec3,
-    inv_len: f64,
-    s: f64,
-    f: &mut [[f64; 3]],
-) {
     let [ia, ib, ic] = face.map(|i| i as usize);
     let (a, b, c) = (x[ia], x[ib], x[ic]);
-    let k = 0.5 * s * inv_len;
+    let n = cross(sub(b, a), sub(c, a));
+    let k = 0.5 * s / norm(n);
     axpy(&mut f[ia], k, cross(n, sub(c, b)));
     axpy(&mut f[ib], k, cross(n, sub(a, c)));
     axpy(&mut f[ic], k, cross(n, sub(b, a)));

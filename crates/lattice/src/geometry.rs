@@ -39,6 +39,23 @@ pub enum NeckKind {
     Infinite,
 }
 
+/// How walls that do not lie halfway between lattice nodes are represented.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Walls {
+    /// Interpolated bounce-back (Bouzidi, Firdaouss & Lallemand 2001), linear: every wall link
+    /// knows where along it the true surface lies, so a curved wall sits exactly at its radius.
+    /// `interpolated` names it too. Second order; in circular Poiseuille flow with TRT
+    /// (Lambda = 3/16) more accurate than the quadratic variant (tests/flows.rs).
+    #[serde(alias = "interpolated")]
+    Linear,
+    /// The same with quadratic interpolation (two upstream nodes instead of one).
+    Quadratic,
+    /// Halfway bounce-back everywhere: each wall lies halfway between the last fluid and the
+    /// first solid node, so a cylinder becomes a staircase.
+    Staircase,
+}
+
 /// Geometry parameters, as in the `[geometry]` table of a config.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -69,6 +86,10 @@ pub struct GeometryConfig {
     /// Velocity of the upper slit wall (z = top); the lower wall moves with the opposite velocity.
     #[serde(default)]
     pub wall_velocity: Option<[f64; 3]>,
+    /// Wall representation (`interpolated` or `staircase`); default interpolated (a periodic
+    /// box, which has no walls, records staircase).
+    #[serde(default)]
+    pub walls: Option<Walls>,
 }
 
 fn default_duct() -> Duct {
@@ -92,6 +113,7 @@ impl GeometryConfig {
             neck_length: None,
             neck_entry: None,
             wall_velocity: None,
+            walls: None,
         }
     }
 
@@ -182,11 +204,11 @@ impl GeometryConfig {
                         )
                     }
                 };
-                if !(r.is_finite() && r >= 1.0 && r < width / 2.0) {
+                if !(r.is_finite() && r > 0.0 && r < width / 2.0) {
                     return err(
                         "neck_radius",
                         format!(
-                            "must lie in [1, {}) (narrower than the duct, width/2), got {r}",
+                            "must lie in (0, {}) (narrower than the duct, width/2), got {r}",
                             width / 2.0
                         ),
                     );
@@ -230,7 +252,18 @@ impl GeometryConfig {
                 }
             }
         };
-        Ok(Geometry {
+        let walls = match (self.walls, self.duct) {
+            (Some(Walls::Quadratic | Walls::Linear), Duct::Periodic) => {
+                return err(
+                    "walls",
+                    "a periodic box has no walls to interpolate: remove walls or use a duct".into(),
+                )
+            }
+            (_, Duct::Periodic) => Walls::Staircase,
+            (Some(w), _) => w,
+            (None, _) => Walls::Linear,
+        };
+        let geom = Geometry {
             nx: self.nx,
             ny: self.ny,
             nz: self.nz,
@@ -238,7 +271,29 @@ impl GeometryConfig {
             width,
             neck,
             wall_velocity: self.wall_velocity.unwrap_or([0.0; 3]),
-        })
+            walls,
+        };
+        // Every section must keep fluid: the outer channel, and the neck.
+        let section_fluid = |i: i64| {
+            (0..self.nz as i64)
+                .flat_map(|k| (0..self.ny as i64).map(move |j| (j, k)))
+                .filter(|&(j, k)| !geom.is_solid(i, j, k))
+                .count()
+        };
+        let (key, plane) = match geom.neck {
+            Neck::Finite { entry, .. } => ("neck_radius", entry as i64),
+            Neck::Infinite { .. } => ("neck_radius", 0),
+            Neck::None => ("width", 0),
+        };
+        if section_fluid(plane) == 0 {
+            return err(
+                key,
+                "leaves no fluid node in the channel's cross-section (node centres inside the \
+                 wall): make it larger"
+                    .into(),
+            );
+        }
+        Ok(geom)
     }
 }
 
@@ -268,6 +323,8 @@ pub struct Geometry {
     pub neck: Neck,
     /// Upper slit wall velocity (lower wall: the negative).
     pub wall_velocity: [f64; 3],
+    /// Wall representation.
+    pub walls: Walls,
 }
 
 impl Geometry {
@@ -353,6 +410,175 @@ impl Geometry {
     }
 }
 
+impl Geometry {
+    /// Whether a point (continuous coordinates) lies in the solid: the same surfaces as
+    /// [`Geometry::is_solid`], which is this test at the nodes. The domain's own faces in y and z
+    /// (where not periodic) lie half a spacing outside the outermost nodes, and the neck's end
+    /// faces half a spacing in front of its first and behind its last plane of nodes.
+    pub fn is_solid_at(&self, p: [f64; 3]) -> bool {
+        let (py, pz) = self.periodic_yz();
+        let (ny, nz) = (self.ny as f64, self.nz as f64);
+        if (!py && !(-0.5..=ny - 0.5).contains(&p[1]))
+            || (!pz && !(-0.5..=nz - 0.5).contains(&p[2]))
+        {
+            return true;
+        }
+        let (yc, zc) = self.axis();
+        let (dy, dz) = (p[1] - yc, p[2] - zc);
+        let half = self.width / 2.0;
+        let outer = match self.duct {
+            Duct::Square => dy.abs() >= half || dz.abs() >= half,
+            Duct::Circular => dy * dy + dz * dz >= half * half,
+            Duct::Slit => dz.abs() >= half,
+            Duct::Periodic => false,
+        };
+        if outer {
+            return true;
+        }
+        let r2 = dy * dy + dz * dz;
+        match self.neck {
+            Neck::None => false,
+            Neck::Infinite { radius } => r2 >= radius * radius,
+            Neck::Finite {
+                radius,
+                length,
+                entry,
+            } => {
+                let x = (p[0] + 0.5).rem_euclid(self.nx as f64) - 0.5;
+                let (a, b) = (entry as f64 - 0.5, (entry + length) as f64 - 0.5);
+                x >= a && x < b && r2 >= radius * radius
+            }
+        }
+    }
+
+    /// Where the wall lies along the link from fluid node `x` to its solid neighbour `x + c`:
+    /// the fraction q in (0, 1] of the link's length at which the segment first enters the
+    /// solid. With `walls = "staircase"` every wall lies halfway (q = 1/2). Planes on the
+    /// halfway positions (the square duct, the slit, the neck's end faces) give exactly 1/2 in
+    /// both modes.
+    pub fn wall_fraction(&self, x: [i64; 3], c: [i32; 3]) -> f64 {
+        if self.walls == Walls::Staircase {
+            return 0.5;
+        }
+        let at = |t: f64| {
+            self.is_solid_at([
+                x[0] as f64 + t * c[0] as f64,
+                x[1] as f64 + t * c[1] as f64,
+                x[2] as f64 + t * c[2] as f64,
+            ])
+        };
+        // The first of 64 samples inside the solid brackets the entry; bisection refines it.
+        const N: usize = 64;
+        let k = (1..=N).find(|&k| at(k as f64 / N as f64)).unwrap_or(N);
+        let (mut lo, mut hi) = ((k - 1) as f64 / N as f64, k as f64 / N as f64);
+        for _ in 0..52 {
+            let mid = 0.5 * (lo + hi);
+            if at(mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let q = 0.5 * (lo + hi);
+        if (q - 0.5).abs() < 1e-9 {
+            0.5
+        } else {
+            q.max(1e-6)
+        }
+    }
+
+    /// Signed distance from a point to the true wall surface (positive in the fluid) and its
+    /// gradient, the unit normal pointing into the fluid (zero where undefined, on the axis).
+    /// The surfaces are those of [`Geometry::is_solid_at`]: the outer duct and the neck, a tube
+    /// `r >= d` between its two end faces.
+    pub fn wall_distance(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+        let (yc, zc) = self.axis();
+        let (dy, dz) = (p[1] - yc, p[2] - zc);
+        let r = (dy * dy + dz * dz).sqrt();
+        // Unit vector towards the axis.
+        let inward = if r > 0.0 {
+            [0.0, -dy / r, -dz / r]
+        } else {
+            [0.0; 3]
+        };
+        let half = self.width / 2.0;
+        let sign = |v: f64| if v < 0.0 { -1.0 } else { 1.0 };
+        let mut best = match self.duct {
+            Duct::Square => {
+                let (ey, ez) = (half - dy.abs(), half - dz.abs());
+                if ey < ez {
+                    (ey, [0.0, -sign(dy), 0.0])
+                } else {
+                    (ez, [0.0, 0.0, -sign(dz)])
+                }
+            }
+            Duct::Circular => (half - r, inward),
+            Duct::Slit => (half - dz.abs(), [0.0, 0.0, -sign(dz)]),
+            Duct::Periodic => (f64::INFINITY, [0.0; 3]),
+        };
+        let neck = match self.neck {
+            Neck::None => None,
+            Neck::Infinite { radius } => Some((radius - r, inward)),
+            Neck::Finite {
+                radius,
+                length,
+                entry,
+            } => {
+                let nx = self.nx as f64;
+                let centre = entry as f64 - 0.5 + length as f64 / 2.0;
+                let dx = (p[0] - centre + nx / 2.0).rem_euclid(nx) - nx / 2.0;
+                // Outside the tube's axial extent (ex > 0) or inside its bore (er > 0).
+                let ex = dx.abs() - length as f64 / 2.0;
+                let er = radius - r;
+                let along = [sign(dx), 0.0, 0.0];
+                if ex <= 0.0 && er <= 0.0 {
+                    Some(if ex > er { (ex, along) } else { (er, inward) })
+                } else {
+                    let (a, b) = (ex.max(0.0), er.max(0.0));
+                    let dist = (a * a + b * b).sqrt();
+                    let n = [0, 1, 2].map(|k| (a * along[k] + b * inward[k]) / dist);
+                    Some((dist, n))
+                }
+            }
+        };
+        if let Some(n) = neck {
+            if n.0 < best.0 {
+                best = n;
+            }
+        }
+        best
+    }
+
+    /// The neck's inscribed and area-equivalent radius as the fluid sees it: the true radius
+    /// with interpolated walls; with the staircase, the largest circle about the axis inside the
+    /// fluid cells (unit squares about the fluid nodes of a neck section) and the radius of the
+    /// circle with the section's fluid area. `None` without a neck.
+    pub fn neck_radii(&self) -> Option<(f64, f64)> {
+        let (radius, plane) = match self.neck {
+            Neck::None => return None,
+            Neck::Infinite { radius } => (radius, 0),
+            Neck::Finite { radius, entry, .. } => (radius, entry as i64),
+        };
+        if self.walls != Walls::Staircase {
+            return Some((radius, radius));
+        }
+        let (yc, zc) = self.axis();
+        let (mut fluid, mut inscribed) = (0usize, f64::INFINITY);
+        for k in 0..self.nz as i64 {
+            for j in 0..self.ny as i64 {
+                if self.is_solid(plane, j, k) {
+                    let a = ((j as f64 - yc).abs() - 0.5).max(0.0);
+                    let b = ((k as f64 - zc).abs() - 0.5).max(0.0);
+                    inscribed = inscribed.min((a * a + b * b).sqrt());
+                } else {
+                    fluid += 1;
+                }
+            }
+        }
+        Some((inscribed, (fluid as f64 / std::f64::consts::PI).sqrt()))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -375,6 +601,98 @@ mod tests {
         let expect = 100.0 / 208.0 * (1.0 - inside / 2704.0);
         assert!((solid - expect).abs() < 1e-12);
         assert!((solid - 0.464).abs() < 0.01, "solid fraction {solid}");
+    }
+
+    #[test]
+    fn staircase_neck_is_narrower_than_asked() {
+        let mut c = GeometryConfig::constriction(208, 52, 52, 5.5, 100);
+        c.walls = Some(Walls::Staircase);
+        let (ins, area) = c.resolve().unwrap().neck_radii().unwrap();
+        assert!((ins - 5.0).abs() < 1e-12, "inscribed {ins}");
+        assert!((area - (88.0 / std::f64::consts::PI).sqrt()).abs() < 1e-12);
+        c.walls = None;
+        assert_eq!(c.resolve().unwrap().neck_radii(), Some((5.5, 5.5)));
+    }
+
+    #[test]
+    fn continuous_solid_test_matches_the_nodes_and_the_wall_fractions() {
+        for duct in [Duct::Square, Duct::Circular] {
+            let mut c = GeometryConfig::constriction(30, 24, 24, 5.5, 10);
+            c.duct = duct;
+            let g = c.resolve().unwrap();
+            let mut curved = 0;
+            for k in -1..25i64 {
+                for j in -1..25i64 {
+                    for i in -1..31i64 {
+                        let p = [i as f64, j as f64, k as f64];
+                        assert_eq!(g.is_solid(i, j, k), g.is_solid_at(p), "{i} {j} {k}");
+                        if g.is_solid(i, j, k) {
+                            continue;
+                        }
+                        for cv in crate::d3q19::C.iter() {
+                            let c3 = *cv;
+                            let (a, b, cc) = (i + c3[0] as i64, j + c3[1] as i64, k + c3[2] as i64);
+                            if !g.is_solid(a, b, cc) || c3 == [0, 0, 0] {
+                                continue;
+                            }
+                            let q = g.wall_fraction([i, j, k], c3);
+                            assert!(q > 0.0 && q <= 1.0, "q {q}");
+                            // The point at q is on the surface: distance zero up to bisection.
+                            let pt = [0, 1, 2].map(|a| [i, j, k][a] as f64 + q * c3[a] as f64);
+                            let (dist, _) = g.wall_distance(pt);
+                            assert!(dist.abs() < 1e-9, "distance {dist} at q {q}");
+                            if q != 0.5 {
+                                curved += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            assert!(curved > 100, "{curved} curved links");
+        }
+    }
+
+    #[test]
+    fn wall_distance_of_the_neck() {
+        let g = GeometryConfig::constriction(208, 52, 52, 5.5, 100)
+            .resolve()
+            .unwrap();
+        let (yc, zc) = g.axis();
+        // Inside the neck, 1.5 from the axis: 4 from the wall, normal towards the axis.
+        let (d, n) = g.wall_distance([100.0, yc + 1.5, zc]);
+        assert!((d - 4.0).abs() < 1e-12 && (n[1] + 1.0).abs() < 1e-12);
+        // In front of the entry face (x = 53.5), off the bore: distance to the face.
+        let (d, n) = g.wall_distance([50.5, yc + 10.0, zc]);
+        assert!(
+            (d - 3.0).abs() < 1e-12 && (n[0] + 1.0).abs() < 1e-12,
+            "{d} {n:?}"
+        );
+        // Near the entry edge: distance to the circle x = 53.5, r = 5.5.
+        let (d, _) = g.wall_distance([50.5, yc + 1.5, zc]);
+        assert!((d - 5.0).abs() < 1e-12, "{d}");
+        // The outer square wall at y = -1/2.
+        let (d, n) = g.wall_distance([10.0, 1.0, zc]);
+        assert!((d - 1.5).abs() < 1e-12 && (n[1] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_neck_without_fluid_or_an_interpolated_box_is_refused() {
+        let mut g = GeometryConfig::plain(10, 10, 10, Duct::Periodic);
+        assert_eq!(g.resolve().unwrap().walls, Walls::Staircase);
+        g.walls = Some(Walls::Linear);
+        assert_eq!(g.resolve().unwrap_err().key, "geometry.walls");
+        // An even width puts the axis between four nodes 0.71 from it: radius 0.6 keeps none.
+        let g = GeometryConfig::constriction(20, 12, 12, 0.6, 5);
+        let e = g.resolve().unwrap_err();
+        assert_eq!(e.key, "geometry.neck_radius");
+        assert!(e.to_string().contains("no fluid node"), "{e}");
+        assert!(GeometryConfig::constriction(20, 12, 12, 0.8, 5)
+            .resolve()
+            .is_ok());
+        // Axis on a node: radius 0.6 keeps the axis node.
+        assert!(GeometryConfig::constriction(20, 11, 11, 0.6, 5)
+            .resolve()
+            .is_ok());
     }
 
     #[test]

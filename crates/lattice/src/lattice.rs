@@ -125,6 +125,147 @@ struct EdgeNode {
     dst: [u32; Q],
 }
 
+/// A wall link whose wall does not lie halfway along it: after each step the population that
+/// comes back from the wall, which halfway bounce-back has put in place, is replaced by
+/// interpolated bounce-back (Bouzidi, Firdaouss & Lallemand 2001). For the link from fluid node
+/// x along c_i with the wall at the fraction q of the link, f~ the post-collision values and i'
+/// the opposite direction, the linear scheme is
+///
+/// - q < 1/2: f_i'(x, t+1) = 2q f~_i(x) + (1 - 2q) f~_i(x - c_i),
+/// - q >= 1/2: f_i'(x, t+1) = f~_i(x) / (2q) + (2q - 1)/(2q) f~_i'(x),
+///
+/// and the quadratic one
+///
+/// - q < 1/2: q(1 + 2q) f~_i(x) + (1 - 4q^2) f~_i(x - c_i) - q(1 - 2q) f~_i(x - 2c_i),
+/// - q >= 1/2: f~_i(x) / (q(2q + 1)) + (2q - 1)/q f~_i'(x) - (2q - 1)/(2q + 1) f~_i'(x - c_i),
+///
+/// (Lagrange interpolation of the population along the link's line at x, from the point where
+/// the bounced population lands and the upstream nodes). f~_i(x) is the halfway value; after
+/// streaming, each other value is a population that arrived at x, x - c_i or x - 2c_i: all of
+/// them sit in slots that no other link writes (given the upstream nodes are fluid), so the
+/// links are corrected in place in any order. A link whose node x - 2c_i is solid uses the
+/// linear scheme, one whose x - c_i is solid (a gap one node wide) halfway bounce-back. The
+/// weights sum to one, so the stored deviations f - w_i combine the same way.
+#[derive(Clone, Copy, Debug)]
+struct CurvedLink {
+    /// The slot of the returning population f_i'(x, t+1), which holds the halfway value.
+    back: u32,
+    /// The slots of the second and third value, after an even AA step (`[0]`) and after an odd
+    /// AA step (`[1]`); A-B: both the same.
+    other: [[u32; 2]; 2],
+    /// Weights of the halfway value and the two others (the third is 0 for the linear scheme).
+    w: [f64; 3],
+}
+
+/// The wall links of the geometry that are not halfway (see [`CurvedLink`]), in node order.
+fn curved_links(
+    geom: &Geometry,
+    solid: &[bool],
+    pattern: Pattern,
+    stride: usize,
+) -> Vec<CurvedLink> {
+    use crate::geometry::Walls;
+    let (nx, ny, nz) = (geom.nx, geom.ny, geom.nz);
+    let (py, pz) = geom.periodic_yz();
+    let mut links = Vec::new();
+    if geom.walls == Walls::Staircase {
+        return links;
+    }
+    let wrap = |v: i64, n: usize, periodic: bool| if periodic { v.rem_euclid(n as i64) } else { v };
+    // The node at x - m c (fluid), if any.
+    let upstream = |x: [i64; 3], c: [i32; 3], m: i64| {
+        let p = [0, 1, 2].map(|a| x[a] - m * c[a] as i64);
+        if (m > 1
+            && [0, 1, 2].iter().any(|&a| {
+                let n = [nx, ny, nz][a] as i64;
+                let periodic = [true, py, pz][a];
+                !periodic && !(-1..=n).contains(&p[a])
+            }))
+            || solid_near(geom, solid, p[0], p[1], p[2])
+        {
+            return None;
+        }
+        Some(
+            p[0].rem_euclid(nx as i64) as usize
+                + nx * (wrap(p[1], ny, py) as usize + ny * wrap(p[2], nz, pz) as usize),
+        )
+    };
+    let slot = |q: usize, n: usize| (q * stride + n) as u32;
+    for node in 0..nx * ny * nz {
+        if solid[node] {
+            continue;
+        }
+        let x = [
+            (node % nx) as i64,
+            ((node / nx) % ny) as i64,
+            (node / (nx * ny)) as i64,
+        ];
+        for (i, c) in C.iter().enumerate().skip(1) {
+            if !solid_near(
+                geom,
+                solid,
+                x[0] + c[0] as i64,
+                x[1] + c[1] as i64,
+                x[2] + c[2] as i64,
+            ) {
+                continue;
+            }
+            let q = geom.wall_fraction(x, *c);
+            let Some(u1) = upstream(x, *c, 1).filter(|_| q != 0.5) else {
+                continue;
+            };
+            let u2 = if geom.walls == Walls::Quadratic {
+                upstream(x, *c, 2)
+            } else {
+                None
+            };
+            let o = opposite(i);
+            let lo = q < 0.5;
+            // f~_i(x - c_i), f~_i(x - 2c_i) (q < 1/2) or f~_i'(x), f~_i'(x - c_i) (q >= 1/2),
+            // after an even and after an odd AA step.
+            let (back, second, third) = match (pattern, lo) {
+                (Pattern::Aa, true) => (
+                    slot(o, node),
+                    [slot(o, u1), slot(i, node)],
+                    u2.map(|u2| [slot(o, u2), slot(i, u1)]),
+                ),
+                (Pattern::Aa, false) => (
+                    slot(o, node),
+                    [slot(i, node), slot(o, u1)],
+                    u2.map(|u2| [slot(i, u1), slot(o, u2)]),
+                ),
+                (Pattern::Ab, true) => (
+                    slot(i, node),
+                    [slot(i, u1); 2],
+                    u2.map(|u2| [slot(i, u2); 2]),
+                ),
+                (Pattern::Ab, false) => (
+                    slot(i, node),
+                    [slot(o, node); 2],
+                    u2.map(|_| [slot(o, u1); 2]),
+                ),
+            };
+            let w = match (lo, third.is_some()) {
+                (true, false) => [2.0 * q, 1.0 - 2.0 * q, 0.0],
+                (false, false) => [0.5 / q, (2.0 * q - 1.0) / (2.0 * q), 0.0],
+                (true, true) => [q * (1.0 + 2.0 * q), 1.0 - 4.0 * q * q, -q * (1.0 - 2.0 * q)],
+                (false, true) => [
+                    1.0 / (q * (2.0 * q + 1.0)),
+                    (2.0 * q - 1.0) / q,
+                    -(2.0 * q - 1.0) / (2.0 * q + 1.0),
+                ],
+            };
+            let third = third.unwrap_or(second);
+            links.push(CurvedLink {
+                back,
+                other: [[second[0], third[0]], [second[1], third[1]]],
+                w,
+            });
+        }
+    }
+    links
+}
+
 /// The D3Q19 lattice: populations, topology and forcing.
 pub struct Lattice<T: Real> {
     geom: Geometry,
@@ -172,6 +313,8 @@ pub struct Lattice<T: Real> {
     n_fluid: usize,
     /// Fluid nodes all of whose neighbours are fluid (no wall link).
     inner_mask: Vec<bool>,
+    /// Wall links with interpolated bounce-back (empty with the staircase).
+    curved: Vec<CurvedLink>,
 }
 
 /// Raw pointers shared across threads. Safe because each node's update touches only the slots
@@ -342,6 +485,7 @@ impl<T: Real> Lattice<T> {
             }
         }
         let n_fluid = solid.iter().filter(|s| !**s).count();
+        let curved = curved_links(geom, &solid, pattern, stride);
         let mut lat = Lattice {
             geom: geom.clone(),
             pattern,
@@ -373,6 +517,7 @@ impl<T: Real> Lattice<T> {
             row_off,
             n_fluid,
             inner_mask,
+            curved,
         };
         lat.set_relaxation(tau, collision);
         lat.set_body_force(body);
@@ -727,10 +872,30 @@ impl<T: Real> Lattice<T> {
                 std::mem::swap(&mut self.f, &mut self.g);
             }
         }
+        if !self.curved.is_empty() {
+            let after_odd = self.pattern == Pattern::Ab || !self.time.is_multiple_of(2);
+            self.interpolate_walls(after_odd as usize);
+        }
         if field && self.consume {
             self.field_zero = true;
         }
         self.time += 1;
+    }
+
+    /// Interpolated bounce-back on the curved wall links (see [`CurvedLink`]), once the sweep
+    /// has put the halfway values in place.
+    fn interpolate_walls(&mut self, after: usize) {
+        let f = &mut self.f[..];
+        for l in &self.curved {
+            let [b, c] = l.other[after].map(|s| f[s as usize].to_f64());
+            let a = f[l.back as usize].to_f64();
+            f[l.back as usize] = T::from_f64(l.w[0] * a + l.w[1] * b + l.w[2] * c);
+        }
+    }
+
+    /// Number of wall links with interpolated bounce-back.
+    pub fn n_curved_links(&self) -> usize {
+        self.curved.len()
     }
 
     /// Advances `n` steps.

@@ -16,6 +16,6 @@ pub mod simd;
 
 pub use config::{ConfigError, FluidConfig, Precision};
 pub use dynamic::Fluid;
-pub use geometry::{Duct, Geometry, GeometryConfig, Neck, NeckKind};
+pub use geometry::{Duct, Geometry, GeometryConfig, Neck, NeckKind, Walls};
 pub use lattice::{isa, isa_name, Collision, ForcedSpan, Isa, Lattice, Pattern};
 pub use real::Real;

@@ -1,6 +1,6 @@
 //! The lattice against exact results: analytic flows, decay rates, conservation laws.
 
-use squeeze_lattice::{Collision, Duct, GeometryConfig, Lattice, NeckKind, Pattern, Real};
+use squeeze_lattice::{Collision, Duct, GeometryConfig, Lattice, NeckKind, Pattern, Real, Walls};
 use std::f64::consts::PI;
 
 const TRT: Collision = Collision::Trt { lambda: 3.0 / 16.0 };
@@ -136,6 +136,7 @@ fn circular_pipe_staircase_error() {
     let g = 1e-6;
     let mut cfg = GeometryConfig::plain(4, n, n, Duct::Circular);
     cfg.width = Some(d);
+    cfg.walls = Some(Walls::Staircase);
     let geom = cfg.resolve().unwrap();
     let mut lat = Lattice::<f64>::new(&geom, 1.0, TRT, [g, 0.0, 0.0], Pattern::Aa);
     lat.run(4000);
@@ -209,6 +210,7 @@ fn shear_wave_decay_gives_viscosity() {
 fn small_constriction(pattern: Pattern) -> Lattice<f64> {
     let mut cfg = GeometryConfig::constriction(40, 16, 16, 3.5, 14);
     cfg.neck = NeckKind::Finite;
+    cfg.walls = Some(Walls::Staircase);
     let geom = cfg.resolve().unwrap();
     Lattice::new(&geom, 0.8, TRT, [2e-5, 0.0, 0.0], pattern)
 }
@@ -658,5 +660,119 @@ fn step_velocity_is_the_collision_velocity() {
     for pattern in [Pattern::Aa, Pattern::Ab] {
         go::<f64>(pattern, 1e-12);
         go::<f32>(pattern, 1e-5);
+    }
+}
+
+/// Relative L2 error of steady circular Poiseuille flow, u = g/(4 nu) (R^2 - r^2), in a pipe of
+/// radius `r0` on an n x n section (n = ceil(2 r0) + 2 + extra: the parity of n puts the axis on
+/// a node or between four), with `walls`.
+fn circular_poiseuille_error(r0: f64, extra: usize, walls: Walls, tau: f64) -> f64 {
+    let n = (2.0 * r0).ceil() as usize + 2 + extra;
+    let g = 1e-6;
+    let mut cfg = GeometryConfig::plain(3, n, n, Duct::Circular);
+    cfg.width = Some(2.0 * r0);
+    cfg.walls = Some(walls);
+    let geom = cfg.resolve().unwrap();
+    let mut lat = Lattice::<f64>::new(&geom, tau, TRT, [g, 0.0, 0.0], Pattern::Aa);
+    let nu = lat.viscosity();
+    // Ten diffusion times of the slowest mode (R^2 / (5.78 nu)), run to the exact steady state.
+    let steps = (10.0 * r0 * r0 / (5.78 * nu)).ceil() as u64 + 200;
+    lat.run(steps + steps % 2);
+    let (yc, zc) = geom.axis();
+    let (mut num, mut den) = (0.0, 0.0);
+    for k in 0..n {
+        for j in 0..n {
+            let node = lat.index(1, j, k);
+            if lat.is_solid(node) {
+                continue;
+            }
+            let r2 = (j as f64 - yc).powi(2) + (k as f64 - zc).powi(2);
+            let exact = g / (4.0 * nu) * (r0 * r0 - r2);
+            num += (lat.velocity(node)[0] - exact).powi(2);
+            den += exact * exact;
+        }
+    }
+    (num / den).sqrt()
+}
+
+#[test]
+fn circular_poiseuille_interpolated_walls() {
+    // Both placements of the axis: between four nodes (+0) and on a node (+1).
+    for r0 in [5.5, 10.0] {
+        for extra in [0, 1] {
+            let stair = circular_poiseuille_error(r0, extra, Walls::Staircase, 1.0);
+            let lin = circular_poiseuille_error(r0, extra, Walls::Linear, 1.0);
+            let quad = circular_poiseuille_error(r0, extra, Walls::Quadratic, 1.0);
+            eprintln!(
+                "circular Poiseuille R = {r0} (+{extra}): L2 staircase {stair:.3e}, linear {lin:.3e}, quadratic {quad:.3e}"
+            );
+            // Measured: R = 5.5 6.3e-3 and 9.8e-3 (6 and 15 times below the staircase), R = 10
+            // 1.7e-3 and 2.2e-3 (14 and 35 times below).
+            let factor = if r0 < 10.0 { 5.0 } else { 10.0 };
+            assert!(
+                lin * factor < stair,
+                "R = {r0}: {lin:e} vs staircase {stair:e}"
+            );
+            assert!(
+                quad * 2.0 < stair,
+                "R = {r0}: {quad:e} vs staircase {stair:e}"
+            );
+        }
+    }
+    // Second order under refinement (the same pipe, R doubled twice).
+    for walls in [Walls::Linear, Walls::Quadratic] {
+        let e: Vec<f64> = [5.5, 11.0, 22.0]
+            .iter()
+            .map(|&r| circular_poiseuille_error(r, 0, walls, 1.0))
+            .collect();
+        let orders: Vec<f64> = e.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+        eprintln!("{walls:?} walls: errors {e:?}, orders {orders:?}");
+        let last = orders[1];
+        assert!(last > 1.75, "{walls:?}: order {last}");
+    }
+    let e = circular_poiseuille_error(5.5, 0, Walls::Linear, 1.0);
+    let (e2, e4) = (
+        circular_poiseuille_error(11.0, 0, Walls::Linear, 1.0),
+        circular_poiseuille_error(22.0, 0, Walls::Linear, 1.0),
+    );
+    assert!(
+        (e / e2).log2() > 1.9 && (e2 / e4).log2() > 1.9,
+        "{e} {e2} {e4}"
+    );
+}
+
+/// Interpolated walls on the constriction: stable from tau = 0.55 to 2 and the mass they lose
+/// per step (interpolated bounce-back does not conserve mass exactly; halfway does).
+#[test]
+fn interpolated_walls_stable_and_mass_loss_bounded() {
+    for tau in [0.55, 0.8, 1.0, 1.5, 2.0] {
+        for pattern in [Pattern::Aa, Pattern::Ab] {
+            let mut cfg = GeometryConfig::constriction(40, 16, 16, 3.3, 14);
+            cfg.walls = Some(Walls::Linear);
+            let geom = cfg.resolve().unwrap();
+            // The same Reynolds number at every tau: u ~ g d^2 / nu.
+            let nu = (tau - 0.5) / 3.0;
+            let g = 2e-4 * nu;
+            let mut lat = Lattice::<f64>::new(&geom, tau, TRT, [g, 0.0, 0.0], pattern);
+            assert!(lat.n_curved_links() > 500);
+            let m0 = lat.mass();
+            let steps = 6000;
+            lat.run(steps);
+            let m = lat.mass();
+            let centre = lat.velocity(lat.index(20, 8, 8))[0];
+            let umax = (0..lat.len())
+                .map(|n| lat.velocity(n)[0].abs())
+                .fold(0.0, f64::max);
+            let drift = (m - m0) / m0 / steps as f64;
+            eprintln!("tau {tau} {pattern:?}: u centre {centre:.3e}, max {umax:.3e}, mass drift per step {drift:.2e}");
+            assert!(
+                umax.is_finite() && umax < 0.05 && centre > 1e-3,
+                "tau {tau}: {umax}"
+            );
+            assert!(
+                drift.abs() < 1e-9,
+                "tau {tau}: mass drift per step {drift:e}"
+            );
+        }
     }
 }

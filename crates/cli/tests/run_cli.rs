@@ -35,7 +35,7 @@ body_force = [5e-4, 0, 0]
 max_steps = 6000
 sample_interval = 50
 checkpoint_interval = 500
-stuck_window = 1000
+stuck_time = 10.0
 [container]
 radius = 2.0
 faces = 320
@@ -118,11 +118,7 @@ fn bad_container_values_exit_2_and_name_the_key() {
             "release_distance = 5.0\nposition = [20.0, 7.5, 7.5]",
             "container.position",
         ),
-        (
-            "stuck_window = 1000",
-            "stuck_window = 10",
-            "run.stuck_window",
-        ),
+        ("stuck_time = 10.0", "stuck_time = 0.5", "run.stuck_time"),
     ] {
         let cfg = write("bad.toml", &TINY.replace(from, to));
         let (rc, _, stderr) = run(&["run", &cfg, "--out", tmp("bad").to_str().unwrap()]);

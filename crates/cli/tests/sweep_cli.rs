@@ -40,7 +40,7 @@ max_steps = 3000
 sample_interval = 50
 check_interval = 500
 checkpoint_interval = 500
-stuck_window = 1000
+stuck_time = 10.0
 [base.container]
 radius = 2.0
 faces = 80

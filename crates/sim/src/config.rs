@@ -30,12 +30,12 @@ pub struct RunControl {
     /// Steps between checkpoints (0: none).
     #[serde(default = "default_checkpoint")]
     pub checkpoint_interval: u64,
-    /// Stuck rule: centre-of-mass speed below this fraction of the free-flow speed ...
-    #[serde(default = "default_stuck_fraction")]
-    pub stuck_fraction: f64,
-    /// ... for this many steps while the front is at or in the neck.
-    #[serde(default = "default_stuck_window")]
-    pub stuck_window: u64,
+    /// Stuck rule: the front, at or in the neck, advances less than this many nodes ...
+    #[serde(default = "default_stuck_advance")]
+    pub stuck_advance: f64,
+    /// ... over this many capsule time scales R0 / v_free.
+    #[serde(default = "default_stuck_time")]
+    pub stuck_time: f64,
     /// End the run when the pass rule fires.
     #[serde(default = "yes")]
     pub stop_on_pass: bool,
@@ -47,11 +47,11 @@ fn default_sample() -> u64 {
 fn default_checkpoint() -> u64 {
     10_000
 }
-fn default_stuck_fraction() -> f64 {
-    0.05
+fn default_stuck_advance() -> f64 {
+    0.2
 }
-fn default_stuck_window() -> u64 {
-    5000
+fn default_stuck_time() -> f64 {
+    10.0
 }
 
 fn default_max_steps() -> u64 {
@@ -73,8 +73,8 @@ impl Default for RunControl {
             threads: 0,
             sample_interval: default_sample(),
             checkpoint_interval: default_checkpoint(),
-            stuck_fraction: default_stuck_fraction(),
-            stuck_window: default_stuck_window(),
+            stuck_advance: default_stuck_advance(),
+            stuck_time: default_stuck_time(),
             stop_on_pass: true,
         }
     }
@@ -182,6 +182,20 @@ pub struct ContainerConfig {
     /// Total external force on the capsule, shared equally by its nodes (e.g. a drag test).
     #[serde(default)]
     pub external_force: [f64; 3],
+    /// Range of the membrane's repulsion from the walls (nodes; 0: none, only the kinematic
+    /// no-penetration condition). Interpolated walls only.
+    #[serde(default = "default_wall_range")]
+    pub wall_range: f64,
+    /// Stiffness of that repulsion (force per node per node of approach).
+    #[serde(default = "default_wall_stiffness")]
+    pub wall_stiffness: f64,
+}
+
+fn default_wall_range() -> f64 {
+    1.0
+}
+fn default_wall_stiffness() -> f64 {
+    0.1
 }
 
 fn default_faces() -> usize {
@@ -221,6 +235,8 @@ impl ContainerConfig {
             release_distance: default_release(),
             kernel: Kernel::Peskin4,
             external_force: [0.0; 3],
+            wall_range: default_wall_range(),
+            wall_stiffness: default_wall_stiffness(),
         }
     }
 
@@ -307,6 +323,20 @@ impl ContainerConfig {
             return err(
                 "release_distance",
                 format!("must be finite and >= 0, got {}", self.release_distance),
+            );
+        }
+        if !(self.wall_range.is_finite() && (0.0..=3.0).contains(&self.wall_range)) {
+            return err(
+                "wall_range",
+                format!("must lie in [0, 3] nodes, got {}", self.wall_range),
+            );
+        }
+        // Explicit time step: a node's own repulsion must stay well below the membrane's
+        // stiffest moduli (stable up to about 1 with tau = 1).
+        if !(self.wall_stiffness.is_finite() && (0.0..=1.0).contains(&self.wall_stiffness)) {
+            return err(
+                "wall_stiffness",
+                format!("must lie in [0, 1], got {}", self.wall_stiffness),
             );
         }
         for (a, v) in self.external_force.iter().enumerate() {
@@ -424,18 +454,18 @@ impl RunConfig {
                 ),
             ));
         }
-        if !(r.stuck_fraction.is_finite() && r.stuck_fraction > 0.0 && r.stuck_fraction < 1.0) {
+        if !(r.stuck_advance.is_finite() && r.stuck_advance > 0.0 && r.stuck_advance <= 10.0) {
             return Err(ConfigError::new(
-                "run.stuck_fraction",
-                format!("must lie in (0, 1), got {}", r.stuck_fraction),
+                "run.stuck_advance",
+                format!("must lie in (0, 10] nodes, got {}", r.stuck_advance),
             ));
         }
-        if r.stuck_window < r.sample_interval {
+        if !(r.stuck_time.is_finite() && r.stuck_time >= 1.0 && r.stuck_time <= 1000.0) {
             return Err(ConfigError::new(
-                "run.stuck_window",
+                "run.stuck_time",
                 format!(
-                    "must be at least sample_interval = {} steps, got {}",
-                    r.sample_interval, r.stuck_window
+                    "must lie in [1, 1000] capsule time scales R0 / v_free, got {}",
+                    r.stuck_time
                 ),
             ));
         }

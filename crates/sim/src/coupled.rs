@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use squeeze_lattice::{Fluid, FluidConfig, Geometry, Neck, Precision};
+use squeeze_lattice::{Fluid, FluidConfig, Geometry, Neck, Precision, Walls};
 use squeeze_membrane::{frequency_for_faces, icosphere, Edge, Energies, Membrane};
 
 use crate::config::{ContainerConfig, RunConfig};
@@ -44,8 +44,47 @@ pub struct Capsule {
     pub energies: Energies,
     /// Nodes held back at a wall in the last step (see `Coupled::step`).
     pub contacts: usize,
+    /// The wall's short-range repulsion (see [`WallRepulsion`]).
+    pub wall: WallRepulsion,
     edges: Vec<Edge>,
     dihedral: Vec<f64>,
+}
+
+/// The membrane's short-range repulsion from the walls: a node closer than `range` to the true
+/// wall surface feels `stiffness (range - distance)` along the wall normal, the force of the
+/// potential `stiffness/2 (range - distance)^2`. It is what keeps the membrane off the wall, as
+/// the lubrication film does: the surface of equal distance `range` rounds the neck's sharp
+/// entry and exit edges to a radius `range`, so a membrane that slides over them is not folded
+/// over a corner sharper than its own mesh. Without it (range 0) nodes reach the wall itself
+/// and only the kinematic no-penetration condition (`move_node`) holds them; a node that
+/// wraps the sharp entry edge then carries forces of order 0.6, against 0.03 elsewhere, most of
+/// its kernel lies in the solid, and the fluid there runs away within a few hundred steps
+/// (R0 = 6.5, F_m = 1.5e-4 on the paper's geometry, docs/simulation.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallRepulsion {
+    pub range: f64,
+    pub stiffness: f64,
+}
+
+impl WallRepulsion {
+    /// Adds the repulsion to the nodal forces; returns the number of nodes within range.
+    fn add(&self, geom: &Geometry, x: &[[f64; 3]], f: &mut [[f64; 3]]) -> usize {
+        if self.range <= 0.0 || geom.walls == Walls::Staircase {
+            return 0;
+        }
+        let mut n = 0;
+        for (p, f) in x.iter().zip(f.iter_mut()) {
+            let (d, normal) = geom.wall_distance(*p);
+            if d < self.range {
+                n += 1;
+                let m = self.stiffness * (self.range - d.max(0.0));
+                for a in 0..3 {
+                    f[a] += m * normal[a];
+                }
+            }
+        }
+        n
+    }
 }
 
 /// Wall-clock seconds spent in each phase of [`Coupled::step`], summed over the steps (the
@@ -167,6 +206,10 @@ fn norm(v: [f64; 3]) -> f64 {
 /// Moves one membrane node by its interpolated velocity, `x += u`, held out of the walls (see
 /// `Coupled::step`); `u` becomes the displacement actually made. Returns 1 if the node touched
 /// a wall, or the node and the cause of an instability.
+///
+/// The wall is the one the fluid sees: with interpolated walls the true surface (the signed
+/// distance of [`Geometry::wall_distance`], smooth along a cylinder), with the staircase the
+/// halfway surfaces of the voxels (the solid fraction 1/2 of [`solid_fraction`]).
 fn move_node(
     geom: &Geometry,
     window: &Window,
@@ -174,63 +217,90 @@ fn move_node(
     x: &mut [f64; 3],
     u: &mut [f64; 3],
 ) -> Result<usize, (usize, String)> {
-    let mut next = [x[0] + u[0], x[1] + u[1], x[2] + u[2]];
+    let next = [x[0] + u[0], x[1] + u[1], x[2] + u[2]];
     if !next.iter().all(|c| c.is_finite()) {
         return Err((v, format!("membrane node {v} has a non-finite position")));
     }
-    // Far from walls (the usual case) the window answers without the geometry.
-    let (sf, grad) = if window.all_fluid_around(next) {
-        (0.0, [0.0; 3])
+    // Far from walls (the usual case) the window answers without the geometry: a lattice cell
+    // whose eight corners are fluid lies wholly in the fluid for either wall surface.
+    if window.all_fluid_around(next) {
+        *x = next;
+        return Ok(0);
+    }
+    let surface = if geom.walls == Walls::Staircase {
+        Surface::Voxels
     } else {
-        solid_fraction_grad(geom, next)
+        Surface::True
     };
-    let mut contact = 0;
-    if sf > 0.5 {
-        // No penetration: the wall is impermeable to the membrane. Remove the velocity
-        // component along the wall normal (the gradient of the solid fraction).
-        contact = 1;
-        let g = norm(grad);
-        if g > 0.0 {
-            let n = grad.map(|c| c / g);
-            let un = u[0] * n[0] + u[1] * n[1] + u[2] * n[2];
-            if un > 0.0 {
-                for a in 0..3 {
-                    u[a] -= un * n[a];
-                }
+    // Depth past the wall (> 0 inside) and the normal pointing into the wall.
+    let depth = |p: [f64; 3]| -> (f64, [f64; 3]) {
+        match surface {
+            Surface::True => {
+                let (d, n) = geom.wall_distance(p);
+                (-d, n.map(|c| -c))
+            }
+            Surface::Voxels => {
+                let (sf, g) = solid_fraction_grad(geom, p);
+                (sf - 0.5, g)
             }
         }
-        // Then project the position back onto the wall surface (solid fraction 1/2) along the
-        // gradient, so the node slides along the wall instead of stopping.
-        next = [x[0] + u[0], x[1] + u[1], x[2] + u[2]];
-        for _ in 0..8 {
-            let (sf, g) = solid_fraction_grad(geom, next);
-            let g2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
-            if sf <= 0.5 || g2 == 0.0 {
-                break;
-            }
-            let step_back = (sf - 0.5 + 1e-9) / g2;
+    };
+    let (d0, grad) = depth(next);
+    if d0 <= 0.0 {
+        *x = next;
+        return Ok(0);
+    }
+    // No penetration: the wall is impermeable to the membrane. Remove the velocity component
+    // along the wall normal.
+    let g = norm(grad);
+    if g > 0.0 {
+        let n = grad.map(|c| c / g);
+        let un = u[0] * n[0] + u[1] * n[1] + u[2] * n[2];
+        if un > 0.0 {
             for a in 0..3 {
-                next[a] -= step_back * g[a];
+                u[a] -= un * n[a];
             }
-        }
-        if solid_fraction(geom, next) > 0.5 {
-            next = *x;
-        }
-        for a in 0..3 {
-            u[a] = next[a] - x[a];
-        }
-        if solid_fraction(geom, next) > 0.5 {
-            return Err((
-                v,
-                format!(
-                    "membrane node {v} entered the wall at ({:.2}, {:.2}, {:.2})",
-                    next[0], next[1], next[2]
-                ),
-            ));
         }
     }
+    // Then project the position back onto the wall surface along the normal, so the node
+    // slides along the wall instead of stopping (one step on a plane or a cylinder; Newton
+    // steps on the trilinear solid fraction).
+    let mut next = [x[0] + u[0], x[1] + u[1], x[2] + u[2]];
+    for _ in 0..8 {
+        let (d, g) = depth(next);
+        let g2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+        if d <= 0.0 || g2 == 0.0 {
+            break;
+        }
+        let step_back = (d + 1e-9) / g2;
+        for a in 0..3 {
+            next[a] -= step_back * g[a];
+        }
+    }
+    if depth(next).0 > 0.0 {
+        next = *x;
+    }
+    for a in 0..3 {
+        u[a] = next[a] - x[a];
+    }
+    if depth(next).0 > 0.0 {
+        return Err((
+            v,
+            format!(
+                "membrane node {v} entered the wall at ({:.2}, {:.2}, {:.2})",
+                next[0], next[1], next[2]
+            ),
+        ));
+    }
     *x = next;
-    Ok(contact)
+    Ok(1)
+}
+
+/// The wall surface that holds the membrane nodes.
+#[derive(Clone, Copy)]
+enum Surface {
+    True,
+    Voxels,
 }
 
 impl Coupled {
@@ -266,6 +336,10 @@ impl Coupled {
             f: vec![[0.0; 3]; n],
             external,
             contacts: 0,
+            wall: WallRepulsion {
+                range: c.wall_range,
+                stiffness: c.wall_stiffness,
+            },
             dihedral: vec![0.0; edges.len()],
             edges,
         };
@@ -300,9 +374,11 @@ impl Coupled {
         // independent: compute them side by side.
         let (window, fluid, fitted) = (&mut self.window, &mut self.fluid, self.fitted);
         let (x, f, membrane) = (&cap.x, &mut cap.f, &cap.membrane);
+        let (wall, geom) = (cap.wall, fluid.geometry().clone());
         let (energies, ()) = rayon::join(
             || {
                 let e = membrane.forces(x, f);
+                wall.add(&geom, x, f);
                 if cap.external != [0.0; 3] {
                     for f in f.iter_mut() {
                         for a in 0..3 {
@@ -349,7 +425,10 @@ impl Coupled {
         if wmax > MAX_FLUID_SPEED {
             return Err(unstable(
                 step,
-                format!("fluid speed {wmax:.3e} next to the membrane exceeds {MAX_FLUID_SPEED}"),
+                format!(
+                    "fluid speed {wmax:.3e} next to the membrane exceeds {MAX_FLUID_SPEED}{}",
+                    self.where_fastest()
+                ),
             ));
         }
         // Interpolation and node update, one node at a time in parallel (each node's update
@@ -380,6 +459,42 @@ impl Coupled {
         }
         self.times.advect += t4.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// Where the fastest fluid next to the membrane is: its lattice point, the nearest membrane
+    /// node, that node's distance from the wall and the share of its kernel on fluid cells.
+    fn where_fastest(&self) -> String {
+        let Some((p, speed)) = self.window.fastest_cell() else {
+            return String::new();
+        };
+        let pf = p.map(|c| c as f64);
+        let d2 = |x: &[f64; 3]| (0..3).map(|a| (x[a] - pf[a]).powi(2)).sum::<f64>();
+        let Some((v, x)) = self
+            .capsule
+            .x
+            .iter()
+            .enumerate()
+            .min_by(|a, b| d2(a.1).total_cmp(&d2(b.1)))
+        else {
+            return String::new();
+        };
+        let geom = self.fluid.geometry();
+        let (yc, zc) = geom.axis();
+        format!(
+            " (fastest cell ({}, {}, {}) at {speed:.3e}, r = {:.2} from the axis; nearest membrane node {v} at ({:.2}, {:.2}, {:.2}), {:.2} away, r = {:.2}, wall distance {:.2}, kernel weight on fluid {:.2}, node speed {:.3e})",
+            p[0],
+            p[1],
+            p[2],
+            ((pf[1] - yc).powi(2) + (pf[2] - zc).powi(2)).sqrt(),
+            x[0],
+            x[1],
+            x[2],
+            d2(x).sqrt(),
+            ((x[1] - yc).powi(2) + (x[2] - zc).powi(2)).sqrt(),
+            geom.wall_distance(*x).0,
+            self.window.fluid_weight(self.capsule.kernel, *x),
+            norm(self.capsule.u[v]),
+        )
     }
 
     /// Restarts the per-phase clocks.
@@ -639,7 +754,7 @@ pub struct UnstableInfo {
 pub struct CoupledSummary {
     pub squeeze_version: &'static str,
     pub kind: &'static str,
-    /// pass, stuck, unstable or max-steps.
+    /// pass, stuck, unstable or undecided.
     pub outcome: String,
     /// The rule that fired, in words.
     pub stop_rule: String,
@@ -673,6 +788,10 @@ pub struct CoupledSummary {
     pub faces: usize,
     pub config: RunConfig,
     pub geometry: Geometry,
+    /// The neck's inscribed and area-equivalent radius as the fluid sees it
+    /// ([`Geometry::neck_radii`]: the true radius with interpolated walls).
+    pub neck_inscribed_radius: Option<f64>,
+    pub neck_area_radius: Option<f64>,
 }
 
 /// The neck span for the stop rules.
@@ -1007,8 +1126,9 @@ pub fn run_coupled(
     let neck = neck_span(&geom);
     let rules = Rules {
         neck,
-        stuck_fraction: rc.stuck_fraction,
-        stuck_window: rc.stuck_window,
+        radius: cfg.container.as_ref().map_or(1.0, |c| c.radius),
+        stuck_advance: rc.stuck_advance,
+        stuck_time: rc.stuck_time,
     };
     // timeseries.csv: rewritten from the saved samples on resume, so that it ends where the
     // checkpoint does.
@@ -1141,8 +1261,11 @@ pub fn run_coupled(
         (Some(e), _) => return Err(unstable(steps, e.to_string())),
         (None, Some((o, why))) => (*o, why.clone(), None),
         (None, None) => (
-            Outcome::MaxSteps,
-            format!("max-steps: {} steps reached", rc.max_steps),
+            Outcome::Undecided,
+            format!(
+                "undecided: neither passed nor at rest after max_steps = {} steps",
+                rc.max_steps
+            ),
             None,
         ),
     };
@@ -1181,6 +1304,8 @@ pub fn run_coupled(
         vertices: sim.capsule.x.len(),
         faces: sim.capsule.membrane.faces().len(),
         config: cfg.clone(),
+        neck_inscribed_radius: geom.neck_radii().map(|r| r.0),
+        neck_area_radius: geom.neck_radii().map(|r| r.1),
         geometry: geom,
     };
     let p = out.join("summary.json");

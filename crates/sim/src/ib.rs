@@ -2018,6 +2018,48 @@ impl Window {
         covered_range(&self.cover, r)
     }
 
+    /// The window cell with the largest velocity of the last read or sampling: its lattice
+    /// point and speed (`None` for an empty window).
+    pub fn fastest_cell(&self) -> Option<([i64; 3], f64)> {
+        let [d0, d1, _] = self.dims;
+        let (k, s) = self
+            .vel
+            .iter()
+            .map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt())
+            .enumerate()
+            .fold(None, |best: Option<(usize, f64)>, (k, s)| match best {
+                Some((_, b)) if !(s > b) => best,
+                _ => Some((k, s)),
+            })?;
+        let p = [k % d0, (k / d0) % d1, k / (d0 * d1)];
+        Some(([0, 1, 2].map(|a| self.origin[a] + p[a] as i64), s))
+    }
+
+    /// The sum of the kernel's weights on the fluid cells of a point's stencil (1 away from
+    /// walls): how much of the kernel the wall leaves to the fluid.
+    pub fn fluid_weight(&self, kernel: Kernel, p: [f64; 3]) -> f64 {
+        let s = Stencil::new(kernel, p);
+        let mut wf = 0.0;
+        for c in 0..s.n {
+            for b in 0..s.n {
+                for a in 0..s.n {
+                    let q = [
+                        s.base[0] + a as i64,
+                        s.base[1] + b as i64,
+                        s.base[2] + c as i64,
+                    ];
+                    let inside = (0..3).all(|e| {
+                        q[e] >= self.origin[e] && q[e] < self.origin[e] + self.dims[e] as i64
+                    });
+                    if inside && self.node[self.cell(q)] != SOLID {
+                        wf += s.w[0][a] * s.w[1][b] * s.w[2][c];
+                    }
+                }
+            }
+        }
+        wf
+    }
+
     /// Whether a window cell is solid.
     pub fn is_solid_cell(&self, p: [i64; 3]) -> bool {
         self.node[self.cell(p)] == SOLID

@@ -27,7 +27,7 @@ max_steps = 400
 sample_interval = 20
 checkpoint_interval = 200
 check_interval = 100
-stuck_window = 200
+stuck_time = 10.0
 [container]
 radius = 3.0
 faces = 320

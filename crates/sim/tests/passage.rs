@@ -20,7 +20,7 @@ body_force = [2e-4, 0, 0]
 max_steps = {max_steps}
 sample_interval = 50
 check_interval = 1000
-stuck_window = 2000
+stuck_time = 10.0
 checkpoint_interval = 0
 [container]
 radius = {radius}

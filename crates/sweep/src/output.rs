@@ -384,7 +384,7 @@ fn phase_png(
             Outcome::Pass => 0,
             Outcome::Stuck => 1,
             Outcome::Unstable => 2,
-            Outcome::MaxSteps => 3,
+            Outcome::Undecided => 3,
         };
         let label = first[k].then(|| r.rec.outcome.name());
         first[k] = false;
@@ -402,7 +402,7 @@ fn phase_png(
                     RED.filled(),
                 )))
                 .map_err(e)?,
-            Outcome::MaxSteps => chart
+            Outcome::Undecided => chart
                 .draw_series(std::iter::once(
                     EmptyElement::at((x, y))
                         + Rectangle::new(
@@ -415,7 +415,7 @@ fn phase_png(
         if let Some(l) = label {
             let legend_c: RGBColor = match r.rec.outcome {
                 Outcome::Unstable => RED,
-                Outcome::MaxSteps => BLACK,
+                Outcome::Undecided => BLACK,
                 _ => RGBColor(60, 60, 60),
             };
             let kind = k;

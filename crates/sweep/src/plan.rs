@@ -23,8 +23,8 @@
 //! From the full bracket a log-scale line takes exactly
 //! `2 + ceil(log2(ln(hi/lo) / ln(1 + rel_tol)))` runs ([`bisection_runs`]).
 //!
-//! `unstable` (and, with `max_steps_is_stuck = false`, `max-steps`) ends a line: its side of the
-//! boundary is unknown.
+//! `unstable` or `undecided` ends a line: its side of the boundary is unknown (an undecided
+//! probe is never counted as stuck).
 
 use std::collections::{HashMap, HashSet};
 
@@ -61,7 +61,7 @@ pub enum LineStatus {
     AllPass,
     /// Every probe was stuck: beyond the pass end.
     AllStuck,
-    /// A probe ended unstable (or max-steps, if that does not count as stuck).
+    /// A probe ended unstable or undecided.
     Stopped,
 }
 
@@ -93,11 +93,10 @@ enum Side {
     Stop,
 }
 
-fn side(b: &Boundary, o: Outcome) -> Side {
+fn side(o: Outcome) -> Side {
     match o {
         Outcome::Pass => Side::Pass,
         Outcome::Stuck => Side::Stuck,
-        Outcome::MaxSteps if b.max_steps_is_stuck => Side::Stuck,
         _ => Side::Stop,
     }
 }
@@ -188,7 +187,7 @@ fn line_state(
     };
     let mut stuck: Option<f64> = None;
     for &(v, o) in pts {
-        match side(b, o) {
+        match side(o) {
             Side::Stop => {
                 line.status = LineStatus::Stopped;
                 line.stopped_at = Some(v);
@@ -204,12 +203,12 @@ fn line_state(
     // P: the smallest passing value above S; stuck points above it flag non-monotonicity.
     let pass = pts
         .iter()
-        .filter(|&&(v, o)| matches!(side(b, o), Side::Pass) && stuck.is_none_or(|s| t(v) > t(s)))
+        .filter(|&&(v, o)| matches!(side(o), Side::Pass) && stuck.is_none_or(|s| t(v) > t(s)))
         .map(|&(v, _)| v)
         .reduce(|a, c| if t(c) < t(a) { c } else { a });
     let below_stuck_pass = pts
         .iter()
-        .any(|&(v, o)| matches!(side(b, o), Side::Pass) && stuck.is_some_and(|s| t(v) < t(s)));
+        .any(|&(v, o)| matches!(side(o), Side::Pass) && stuck.is_some_and(|s| t(v) < t(s)));
     line.non_monotone = below_stuck_pass;
     line.stuck = stuck;
     line.pass = pass;

@@ -121,9 +121,6 @@ pub struct BoundarySpec {
     /// Start each line from the brackets its finished neighbouring lines found.
     #[serde(default = "yes")]
     pub seed: bool,
-    /// Treat `max-steps` as stuck (it did not pass in the allotted steps); false: stop the line.
-    #[serde(default = "yes")]
-    pub max_steps_is_stuck: bool,
 }
 
 fn default_rel_tol() -> f64 {
@@ -235,7 +232,6 @@ pub struct Boundary {
     pub pass: PassSide,
     pub scale: Scale,
     pub seed: bool,
-    pub max_steps_is_stuck: bool,
 }
 
 /// Plot options, resolved to axis indices.
@@ -525,7 +521,6 @@ impl Sweep {
                     pass: b.pass,
                     scale: ax.scale,
                     seed: b.seed,
-                    max_steps_is_stuck: b.max_steps_is_stuck,
                 })
             }
         };

@@ -21,10 +21,14 @@ fn bundled_examples_are_valid() {
         if p.starts_with(root.join("paper")) {
             let c = cfg.container.as_ref().unwrap();
             let g = cfg.validate().unwrap();
-            assert_eq!((g.nx, g.ny, g.nz), (208, 52, 52));
+            // The paper's grid, or the one with the axis on a node (`_grid53`).
+            let n = if p.to_string_lossy().contains("grid53") { 53 } else { 52 };
+            assert_eq!((g.nx, g.ny, g.nz), (208, n, n));
             assert_eq!(c.faces, 1280);
             // Released 25 nodes in front of the neck entry (x = 54 - 1/2), on the axis.
-            assert_eq!(c.centre(&g), [28.5, 25.5, 25.5]);
+            let a = (n as f64 - 1.0) / 2.0;
+            assert_eq!(c.centre(&g), [28.5, a, a]);
+            assert_eq!(g.neck_radii(), Some((5.5, 5.5)), "interpolated walls");
         }
     }
 }

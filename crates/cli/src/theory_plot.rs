@@ -93,8 +93,31 @@ pub fn line_plot(
 }
 
 /// Line plot restricted to a window `(x0, x1, y0, y1)` (data units, linear y); each curve is
-/// drawn up to where it leaves the window.
+/// drawn up to where it leaves the window. Written atomically.
 pub fn line_plot_within(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+    log_y: bool,
+    window: Option<(f64, f64, f64, f64)>,
+) -> Result<()> {
+    atomic(path, |tmp| {
+        draw_line_plot(tmp, title, xlabel, ylabel, series, log_y, window)
+    })
+}
+
+/// Draws into a temporary file next to `path` and renames it: a failure leaves no partial
+/// image.
+fn atomic(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    squeeze_limits::fsx::write_atomic_with(path, |tmp| {
+        draw(tmp).map_err(|e| std::io::Error::other(format!("{e:#}")))
+    })
+    .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))
+}
+
+fn draw_line_plot(
     path: &Path,
     title: &str,
     xlabel: &str,
@@ -164,6 +187,20 @@ pub fn line_plot_within(
 
 /// Pass/stuck diagram: the boundary curve with the stuck side shaded.
 pub fn phase_plot(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    boundary: &[(f64, f64)],
+    stuck_above: bool,
+    log_y: bool,
+) -> Result<()> {
+    atomic(path, |tmp| {
+        draw_phase_plot(tmp, title, xlabel, ylabel, boundary, stuck_above, log_y)
+    })
+}
+
+fn draw_phase_plot(
     path: &Path,
     title: &str,
     xlabel: &str,

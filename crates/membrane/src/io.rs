@@ -100,7 +100,7 @@ pub fn write_mesh_as(path: impl AsRef<Path>, mesh: &Mesh, format: Format) -> Res
         Format::StlBinary => write_stl_binary(mesh),
         Format::Vtp => write_vtp(mesh, &[], &[]).into_bytes(),
     };
-    std::fs::write(path, bytes).map_err(|error| IoError::Io {
+    squeeze_limits::fsx::write_atomic(path, &bytes).map_err(|error| IoError::Io {
         path: path.display().to_string(),
         error,
     })
@@ -225,6 +225,18 @@ pub fn read_off(text: &str) -> Result<Mesh, IoError> {
     let nv = count("vertex count")?;
     let nf = count("face count")?;
     let _ne = count("edge count")?;
+    // Each vertex takes at least 6 bytes ("0 0 0\n") and each face 8 ("3 0 1 2\n"): counts the
+    // file cannot hold are refused before anything is allocated for them.
+    let room = text.len() as u64;
+    if nv as u64 > room / 6 || nf as u64 > room / 8 || nv > u32::MAX as usize {
+        return Err(IoError::Invalid {
+            format: F,
+            message: format!(
+                "the header counts {nv} vertices and {nf} faces, more than the file's {} bytes can hold",
+                text.len()
+            ),
+        });
+    }
     let mut mesh = Mesh {
         vertices: Vec::with_capacity(nv),
         faces: Vec::with_capacity(nf),

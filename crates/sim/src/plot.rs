@@ -26,7 +26,12 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// x(t) and v(t) of the centre of mass, with the neck entry and exit marked.
+/// Written atomically: a failure leaves no partial file.
 pub fn trajectory(path: &Path, samples: &[Sample], neck: Option<NeckSpan>) -> io::Result<()> {
+    squeeze_limits::fsx::write_atomic_with(path, |tmp| draw_trajectory(tmp, samples, neck))
+}
+
+fn draw_trajectory(path: &Path, samples: &[Sample], neck: Option<NeckSpan>) -> io::Result<()> {
     let root = BitMapBackend::new(path, (900, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(other)?;
     let (top, bottom) = root.split_vertically(350);
@@ -116,8 +121,21 @@ pub fn section(x: &[[f64; 3]], faces: &[[u32; 3]], y0: f64) -> Vec<[(f64, f64); 
 }
 
 /// Side view (x-z plane through the axis): channel walls and the membrane outline at the
-/// recorded instants.
+/// recorded instants. Written atomically: a failure leaves no partial file.
 pub fn shape(path: &Path, geom: &Geometry, faces: &[[u32; 3]], shapes: &[Shape]) -> io::Result<()> {
+    squeeze_limits::fsx::write_atomic_with(path, |tmp| draw_shape(tmp, geom, faces, shapes))
+}
+
+/// Periodic images of the neck drawn at most (a capsule that has travelled far along the
+/// periodic channel is shown with the images around it).
+const MAX_IMAGES: i64 = 64;
+
+fn draw_shape(
+    path: &Path,
+    geom: &Geometry,
+    faces: &[[u32; 3]],
+    shapes: &[Shape],
+) -> io::Result<()> {
     let (yc, zc) = geom.axis();
     let half = match geom.duct {
         Duct::Periodic => geom.nz as f64 / 2.0,
@@ -164,7 +182,7 @@ pub fn shape(path: &Path, geom: &Geometry, faces: &[[u32; 3]], shapes: &[Shape])
     {
         let nx = geom.nx as f64;
         let k0 = (xa / nx).floor() as i64;
-        let k1 = (xb / nx).ceil() as i64;
+        let k1 = ((xb / nx).ceil() as i64).min(k0.saturating_add(MAX_IMAGES));
         for k in k0..=k1 {
             let x0 = entry as f64 - 0.5 + k as f64 * nx;
             let x1 = x0 + length as f64;

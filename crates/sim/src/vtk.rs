@@ -81,18 +81,10 @@ fn data_array(out: &mut String, a: &Array<'_>) {
     out.push_str("\n</DataArray>\n");
 }
 
-/// Writes `contents` to `path` atomically (temporary file in the same folder, then rename).
+/// Writes `contents` to `path` atomically (temporary file in the same folder, fsync, rename;
+/// see `squeeze_limits::fsx`).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    {
-        use std::io::Write;
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
+    squeeze_limits::fsx::write_atomic(path, contents)
 }
 
 /// ImageData with point arrays on an `dims` grid of unit spacing starting at the origin.

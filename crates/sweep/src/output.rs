@@ -105,17 +105,18 @@ pub fn write_all(dir: &Path) -> Result<Vec<String>, SweepError> {
         .overlay
         .as_ref()
         .map(|o| overlay_curve(&sweep, o, &rows, &ls));
-    phase_png(
-        &dir.join("phase.png"),
-        &sweep,
-        &rows,
-        &ls,
-        overlay.as_deref(),
-    )
-    .map_err(|m| SweepError::Plot(format!("phase.png: {m}")))?;
+    // Each plot drawn into a temporary file and renamed: a failure leaves no partial image.
+    let atomic = |name: &str, draw: &dyn Fn(&Path) -> Result<(), String>| {
+        squeeze_limits::fsx::write_atomic_with(&dir.join(name), |tmp| {
+            draw(tmp).map_err(std::io::Error::other)
+        })
+        .map_err(|m| SweepError::Plot(format!("{name}: {m}")))
+    };
+    atomic("phase.png", &|p| {
+        phase_png(p, &sweep, &rows, &ls, overlay.as_deref())
+    })?;
     written.push("phase.png".to_string());
-    vmin_png(&dir.join("vmin.png"), &sweep, &rows)
-        .map_err(|m| SweepError::Plot(format!("vmin.png: {m}")))?;
+    atomic("vmin.png", &|p| vmin_png(p, &sweep, &rows))?;
     written.push("vmin.png".to_string());
     Ok(written)
 }

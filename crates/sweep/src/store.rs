@@ -155,25 +155,10 @@ fn header_line(sweep: &Sweep) -> String {
     s
 }
 
-fn sync_dir(dir: &Path) {
-    // Makes a rename durable; not every platform can open a folder, which is harmless.
-    if let Ok(d) = File::open(dir) {
-        let _ = d.sync_all();
-    }
-}
-
-/// Writes `text` to `path` through a temporary file, fsync and rename.
+/// Writes `text` to `path` through a temporary file of its own (unique per process and call),
+/// fsync and rename.
 pub fn write_atomic(path: &Path, text: &[u8]) -> Result<(), SweepError> {
-    let tmp = path.with_extension("tmp");
-    let mut f = File::create(&tmp).map_err(|e| SweepError::io(&tmp, e))?;
-    f.write_all(text).map_err(|e| SweepError::io(&tmp, e))?;
-    f.sync_all().map_err(|e| SweepError::io(&tmp, e))?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| SweepError::io(path, e))?;
-    if let Some(d) = path.parent() {
-        sync_dir(d);
-    }
-    Ok(())
+    squeeze_limits::fsx::write_atomic(path, text).map_err(|e| SweepError::io(path, e))
 }
 
 /// The open store of a running sweep.

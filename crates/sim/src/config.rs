@@ -6,7 +6,52 @@ use serde::{Deserialize, Serialize};
 use squeeze_lattice::{ConfigError, Duct, FluidConfig, Geometry, GeometryConfig, Neck};
 use squeeze_membrane::{frequency_for_faces, BendingModel, Moduli, StrainLaw, KN_SPHERE_FACTOR};
 
+use squeeze_lattice::{Pattern, Precision};
+use squeeze_limits::text::echo;
+
 use crate::ib::Kernel;
+
+/// Bytes a node needs besides its populations (see [`RunConfig::memory_estimate`]).
+pub const BYTES_PER_NODE: u64 = 128;
+/// Bytes a capsule vertex needs (mesh, forces, coupling stencils, recorded shapes).
+pub const BYTES_PER_VERTEX: u64 = 4096;
+
+/// The keys whose values are 3-vectors.
+const VECTOR_KEYS: [(&str, &str); 4] = [
+    ("geometry", "wall_velocity"),
+    ("fluid", "body_force"),
+    ("container", "position"),
+    ("container", "external_force"),
+];
+
+/// Every 3-vector holds exactly three values.
+fn check_vectors(t: &toml::Table) -> Result<(), ConfigError> {
+    for (table, key) in VECTOR_KEYS {
+        let v = t
+            .get(table)
+            .and_then(|v| v.as_table())
+            .and_then(|t| t.get(key));
+        if let Some(toml::Value::Array(a)) = v {
+            if a.len() != 3 {
+                return Err(ConfigError::new(
+                    format!("{table}.{key}"),
+                    format!("must hold exactly 3 numbers [x, y, z], got {}", a.len()),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A number for a message: as written, or in exponent form when it is huge or tiny.
+fn fmt_value(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || (1e-3..1e6).contains(&a) || !a.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
 
 /// Run control.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -306,7 +351,10 @@ impl ContainerConfig {
         if !(self.release_distance.is_finite() && self.release_distance >= 0.0) {
             return err(
                 "release_distance",
-                format!("must be finite and >= 0, got {}", self.release_distance),
+                format!(
+                    "must be finite and >= 0, got {}",
+                    fmt_value(self.release_distance)
+                ),
             );
         }
         for (a, v) in self.external_force.iter().enumerate() {
@@ -326,6 +374,47 @@ impl ContainerConfig {
         if let Some(p) = self.position {
             if !p.iter().all(|v| v.is_finite()) {
                 return err("position", format!("must be finite, got {p:?}"));
+            }
+        }
+        // The centre inside the domain (node range), and not past the neck's exit face: a run
+        // drives the capsule through the neck from its entry side.
+        let dims = [geom.nx, geom.ny, geom.nz];
+        for (a, (&v, n)) in c.iter().zip(dims).enumerate() {
+            let hi = (n - 1) as f64;
+            if !(v >= 0.0 && v <= hi) {
+                let axis = ["x", "y", "z"][a];
+                let limit = ["nx", "ny", "nz"][a];
+                let msg = if self.position.is_some() {
+                    format!(
+                        "the centre must lie inside the domain: {axis} in [0, {limit} - 1 = {hi}], got {}",
+                        fmt_value(v)
+                    )
+                } else {
+                    format!(
+                        "puts the centre at {axis} = {}, outside the domain [0, {limit} - 1 = {hi}]; \
+                         allowed release_distance in [0, {}] (the neck entry face), got {}",
+                        fmt_value(v),
+                        match geom.neck {
+                            Neck::Finite { entry, .. } => entry as f64 - 0.5,
+                            _ => 0.0,
+                        },
+                        fmt_value(self.release_distance)
+                    )
+                };
+                return err(key, msg);
+            }
+        }
+        if let Neck::Finite { length, entry, .. } = geom.neck {
+            let exit = entry as f64 + length as f64 - 0.5;
+            if c[0] > exit {
+                return err(
+                    key,
+                    format!(
+                        "the centre x = {} lies past the neck's exit face x = {exit}; a capsule \
+                         starts in front of the neck or in it (x <= {exit})",
+                        fmt_value(c[0])
+                    ),
+                );
             }
         }
         // The whole sphere (with a node of margin) must start in the fluid.
@@ -365,15 +454,20 @@ impl ContainerConfig {
 impl RunConfig {
     /// Parses and validates a TOML config.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        // Fixed-size arrays: serde would take the first three values of a longer one and
+        // drop the rest without a word.
+        if let Ok(t) = text.parse::<toml::Table>() {
+            check_vectors(&t)?;
+        }
         let cfg: RunConfig = toml::from_str(text).map_err(|e| {
-            let msg = e.message().to_string();
+            let msg = echo(e.message()).into_owned();
             let at = e
                 .span()
                 .map(|s| {
                     let start = s.start.min(text.len());
                     let line = text[..start].matches('\n').count() + 1;
                     let content = text.lines().nth(line - 1).unwrap_or("").trim();
-                    format!(" (line {line}: `{content}`)")
+                    format!(" (line {line}: `{}`)", echo(content))
                 })
                 .unwrap_or_default();
             ConfigError::new("config", format!("{msg}{at}"))
@@ -382,10 +476,56 @@ impl RunConfig {
         Ok(cfg)
     }
 
+    /// Bytes a run of this config plans to use at most: per node, the populations (19 values,
+    /// one lattice with the AA pattern, two with AB) twice over (a checkpoint is built from a
+    /// copy of them) and [`BYTES_PER_NODE`] for the masks, the force field, the coupling's
+    /// buffers and the fields of a snapshot; per capsule vertex [`BYTES_PER_VERTEX`]. None:
+    /// too large to count.
+    pub fn memory_estimate(&self) -> Option<u64> {
+        let g = &self.geometry;
+        let nodes = squeeze_limits::product([g.nx as u64, g.ny as u64, g.nz as u64])?;
+        let width = match self.fluid.precision {
+            Precision::F64 => 8,
+            Precision::F32 => 4,
+        };
+        let lattices = match self.fluid.pattern {
+            Pattern::Aa => 1,
+            Pattern::Ab => 2,
+        };
+        let per_node = 2 * 19 * width * lattices + BYTES_PER_NODE;
+        let vertices = self
+            .container
+            .as_ref()
+            .map_or(0, |c| c.faces as u64 / 2 + 2);
+        nodes
+            .checked_mul(per_node)?
+            .checked_add(vertices.checked_mul(BYTES_PER_VERTEX)?)
+    }
+
     /// Range checks of every table; returns the resolved geometry.
     pub fn validate(&self) -> Result<Geometry, ConfigError> {
         let geom = self.geometry.resolve()?;
         self.fluid.validate()?;
+        let g = &self.geometry;
+        squeeze_limits::check_bytes(
+            "geometry",
+            &format!(
+                "a grid of nx * ny * nz = {} * {} * {} nodes ({} populations, {} pattern)",
+                g.nx,
+                g.ny,
+                g.nz,
+                match self.fluid.precision {
+                    Precision::F64 => "f64",
+                    Precision::F32 => "f32",
+                },
+                match self.fluid.pattern {
+                    Pattern::Aa => "aa",
+                    Pattern::Ab => "ab",
+                }
+            ),
+            self.memory_estimate(),
+        )
+        .map_err(|e| ConfigError::new(e.key, e.message))?;
         let r = &self.run;
         if r.max_steps == 0 || r.max_steps > 1 << 40 {
             return Err(ConfigError::new(

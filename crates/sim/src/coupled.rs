@@ -673,6 +673,10 @@ pub struct CoupledSummary {
     pub faces: usize,
     pub config: RunConfig,
     pub geometry: Geometry,
+    /// Outputs that could not be written after summary.json was (a failed plot); the run's
+    /// result stands.
+    #[serde(skip)]
+    pub warnings: Vec<String>,
 }
 
 /// The neck span for the stop rules.
@@ -788,10 +792,19 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), Sim
             "checksum mismatch (truncated or corrupted)",
         ));
     }
-    let hlen = u64::from_le_bytes(body[8..16].try_into().expect("8 bytes")) as usize;
-    if 16 + hlen > body.len() {
-        return Err(bad_checkpoint(&path, "header length"));
-    }
+    let hlen = u64::from_le_bytes(body[8..16].try_into().expect("8 bytes"));
+    let hlen = match usize::try_from(hlen) {
+        Ok(h) if h <= body.len() - 16 => h,
+        _ => {
+            return Err(bad_checkpoint(
+                &path,
+                &format!(
+                    "header length {hlen} exceeds the {} bytes of the file",
+                    b.len()
+                ),
+            ))
+        }
+    };
     let header: CheckpointHeader = serde_json::from_slice(&body[16..16 + hlen])
         .map_err(|e| bad_checkpoint(&path, &e.to_string()))?;
     let cfg = header.config;
@@ -803,11 +816,15 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), Sim
     let mut sim = Coupled::new(&geom, &cfg.fluid, container)?;
     let nv = header.vertices;
     let mut pos = 16 + hlen;
-    let width = match header.precision {
+    let width: usize = match header.precision {
         Precision::F64 => 8,
         Precision::F32 => 4,
     };
-    if nv != sim.capsule.x.len() || body.len() != pos + 48 * nv + width * header.populations {
+    let expected = nv
+        .checked_mul(48)
+        .and_then(|v| width.checked_mul(header.populations)?.checked_add(v))
+        .and_then(|v| v.checked_add(pos));
+    if nv != sim.capsule.x.len() || expected != Some(body.len()) {
         return Err(bad_checkpoint(&path, "sizes do not match the config"));
     }
     let f64_at = |pos: &mut usize| {
@@ -978,6 +995,8 @@ pub fn run_coupled(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<CoupledSummary, SimError> {
     std::fs::create_dir_all(out).map_err(|e| SimError::io(out, e))?;
+    // Temporary files of a killed earlier run (a half-written checkpoint) are of no use.
+    squeeze_limits::fsx::clean_stale_temps(out);
     let csv_path = out.join("timeseries.csv");
     let (cfg, mut sim, mut state, resumed_from) = match start {
         Start::Fresh => {
@@ -1146,13 +1165,6 @@ pub fn run_coupled(
             None,
         ),
     };
-    if cfg.output.plots {
-        let p = out.join("trajectory.png");
-        crate::plot::trajectory(&p, &state.samples, neck).map_err(|e| SimError::io(&p, e))?;
-        let p = out.join("shape.png");
-        crate::plot::shape(&p, &geom, sim.capsule.membrane.faces(), &state.shapes)
-            .map_err(|e| SimError::io(&p, e))?;
-    }
     let vol = sim.capsule.membrane.volume(&sim.capsule.x);
     let summary = CoupledSummary {
         squeeze_version: env!("CARGO_PKG_VERSION"),
@@ -1181,11 +1193,30 @@ pub fn run_coupled(
         vertices: sim.capsule.x.len(),
         faces: sim.capsule.membrane.faces().len(),
         config: cfg.clone(),
-        geometry: geom,
+        geometry: geom.clone(),
+        warnings: Vec::new(),
     };
+    // The run's answer first: a plot that cannot be written (a full disk) must not lose it.
     let p = out.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    vtk::write_atomic(&p, json.as_bytes()).map_err(|e| SimError::io(&p, e))?;
+    vtk::write_atomic(&p, json.as_bytes()).map_err(|e| {
+        let answer = format!(
+            "{e}; the run had ended {} after {} steps ({})",
+            summary.outcome, summary.steps, summary.stop_rule
+        );
+        SimError::io(&p, std::io::Error::new(e.kind(), answer))
+    })?;
+    let mut summary = summary;
+    if cfg.output.plots {
+        let p = out.join("trajectory.png");
+        if let Err(e) = crate::plot::trajectory(&p, &state.samples, neck) {
+            summary.warnings.push(format!("{}: {e}", p.display()));
+        }
+        let p = out.join("shape.png");
+        if let Err(e) = crate::plot::shape(&p, &geom, sim.capsule.membrane.faces(), &state.shapes) {
+            summary.warnings.push(format!("{}: {e}", p.display()));
+        }
+    }
     match failure {
         Some(e) => Err(e),
         None => Ok(summary),

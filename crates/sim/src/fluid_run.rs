@@ -89,6 +89,7 @@ pub fn run_fluid(
 ) -> Result<FluidSummary, SimError> {
     let geom = cfg.validate()?;
     std::fs::create_dir_all(out).map_err(|e| SimError::io(out, e))?;
+    squeeze_limits::fsx::clean_stale_temps(out);
     let mut fluid = Fluid::from_config(&geom, &cfg.fluid)?;
     let m0 = fluid.mass();
     let rc = &cfg.run;
@@ -155,12 +156,18 @@ pub fn run_fluid(
         config: cfg.clone(),
         geometry: geom,
     };
-    if cfg.output.vtk {
-        let p = out.join("fluid.vti");
-        write_fluid_vti(&fluid, &p).map_err(|e| SimError::io(&p, e))?;
-    }
+    // The answer first: a snapshot that cannot be written (a full disk) must not lose it.
     let p = out.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     vtk::write_atomic(&p, json.as_bytes()).map_err(|e| SimError::io(&p, e))?;
+    if cfg.output.vtk {
+        let p = out.join("fluid.vti");
+        write_fluid_vti(&fluid, &p).map_err(|e| {
+            SimError::io(
+                &p,
+                std::io::Error::new(e.kind(), format!("{e} (summary.json was written)")),
+            )
+        })?;
+    }
     Ok(summary)
 }

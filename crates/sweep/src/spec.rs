@@ -299,7 +299,9 @@ fn parse_key(key: &str) -> Option<(Vec<String>, Option<usize>)> {
     let (path, index) = match key.find('[') {
         Some(i) => {
             let rest = key[i + 1..].strip_suffix(']')?;
-            (&key[..i], Some(rest.parse::<usize>().ok()?))
+            // Every array of a run config is a 3-vector.
+            let index = rest.parse::<usize>().ok().filter(|&i| i < 3)?;
+            (&key[..i], Some(index))
         }
         None => (key, None),
     };
@@ -403,7 +405,10 @@ impl Sweep {
                     format!(" (line {line})")
                 })
                 .unwrap_or_default();
-            bad("sweep", format!("{}{at}", e.message()))
+            bad(
+                "sweep",
+                format!("{}{at}", squeeze_limits::text::echo(e.message())),
+            )
         })?;
         let base_text = match &f.base {
             toml::Value::String(p) => {
@@ -602,13 +607,28 @@ impl Sweep {
     fn check_points(&self) -> Result<(), SweepError> {
         match &self.boundary {
             None => {
-                let total: usize = self.axes.iter().map(|a| a.values.len()).product();
-                if total > MAX_POINTS {
+                let counts: Vec<String> = self
+                    .axes
+                    .iter()
+                    .map(|a| a.values.len().to_string())
+                    .collect();
+                let total =
+                    squeeze_limits::product(self.axes.iter().map(|a| a.values.len() as u64))
+                        .filter(|&t| t <= MAX_POINTS as u64);
+                if total.is_none() {
+                    let approx: f64 = self.axes.iter().map(|a| a.values.len() as f64).product();
                     return Err(bad(
                         "axis",
-                        format!("the grid has {total} points, more than {MAX_POINTS}"),
+                        format!(
+                            "the grid has {} = {approx:.3e} points, more than {MAX_POINTS}",
+                            counts.join(" x ")
+                        ),
                     ));
                 }
+                // The grid's points and a config of each while they are checked.
+                let bytes = total.and_then(|t| t.checked_mul(64 * self.axes.len() as u64 + 4096));
+                squeeze_limits::check_bytes("axis", "the grid's points", bytes)
+                    .map_err(|e| bad(e.key, e.message))?;
                 for p in self.grid() {
                     self.point(&p)?;
                 }
@@ -743,7 +763,10 @@ fn resolve_axis(
         if parse_key(&a.key).is_none() {
             return Err(bad(
                 k("key"),
-                format!("`{}` is not a config key (table.key or table.key[i], e.g. fluid.body_force[0]) or d/R0", a.key),
+                format!(
+                    "`{}` is not a config key (table.key or table.key[i] with i in 0..=2, e.g. fluid.body_force[0]) or d/R0",
+                    squeeze_limits::text::echo(&a.key)
+                ),
             ));
         }
         Target::Key { key: a.key.clone() }

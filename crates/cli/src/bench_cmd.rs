@@ -220,9 +220,9 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             kernel_over_triad: kernel_gbs / triad_gbs,
         };
         if b.json {
-            println!("{}", serde_json::to_string(&r)?);
+            outln!("{}", serde_json::to_string(&r)?);
         } else {
-            println!(
+            outln!(
                 "{}x{}x{} {} {} {} ({} threads, {}): {:.1} MLUPS (median of {}), {} B/update -> {:.1} GB/s; triad {:.1} GB/s; ratio {:.2}; fluid fraction {:.3}, edge fraction {:.3}",
                 size[0], size[1], size[2], r.pattern, r.precision, match b.geometry { BenchGeometry::Periodic => "periodic", BenchGeometry::Duct => "duct", BenchGeometry::Constriction => "constriction" },
                 r.threads, r.isa, mlups, b.samples, bytes, kernel_gbs, triad_gbs, r.kernel_over_triad, r.fluid_fraction, edge_nodes as f64 / fluid_nodes as f64
@@ -252,19 +252,19 @@ fn coupled(c: CoupledBench) -> anyhow::Result<()> {
         let o =
             squeeze_sim::bench::coupled_overhead(&geom, &fluid, &container, c.steps, c.repeats)?;
         if c.json {
-            println!("{}", serde_json::to_string(&o)?);
+            outln!("{}", serde_json::to_string(&o)?);
             return Ok(());
         }
         let ms = |s: f64| s * 1e3;
         let p = &o.phases;
-        println!(
+        outln!(
             "paper domain, R0 = {}, {} vertices, {} threads, {} steps of each kind (medians):",
             c.radius,
             o.vertices,
             rayon::current_num_threads(),
             o.steps
         );
-        println!(
+        outln!(
             "  coupled step {:.3} ms; bare fluid step {:.3} ms ({:+.1} %); the coupled run's own lattice unforced {:.3} ms ({:+.1} %)",
             ms(o.coupled_step),
             ms(o.fluid_step),
@@ -272,7 +272,7 @@ fn coupled(c: CoupledBench) -> anyhow::Result<()> {
             ms(o.own_fluid_step),
             100.0 * o.own_overhead
         );
-        println!(
+        outln!(
             "  coupling outside the sweep {:.3} ms ({:.1} % of the fluid step): forces and fit {:.3}, spread {:.3}, velocity read {:.3}, node update {:.3} ms; fluid step inside {:.3} ms",
             ms(o.coupling),
             100.0 * o.coupling_share,
@@ -282,9 +282,9 @@ fn coupled(c: CoupledBench) -> anyhow::Result<()> {
             ms(p.advect),
             ms(o.coupled_fluid_step)
         );
-        println!("  {}", cache_state(&o));
+        outln!("  {}", cache_state(&o));
         let verdict = |x: f64| if x <= 0.10 { "within" } else { "above" };
-        println!(
+        outln!(
             "  target +10 %: {} against the bare lattice, {} against the own lattice",
             verdict(o.overhead),
             verdict(o.own_overhead)
@@ -304,7 +304,7 @@ fn trials(
     for t in 0..c.trials {
         let o = squeeze_sim::bench::coupled_overhead(geom, fluid, container, c.steps, c.repeats)?;
         if !c.json {
-            println!(
+            outln!(
                 "trial {}: coupled {:.3} ms, bare {:.3} ms ({:+.1} %), own lattice {:.3} ms ({:+.1} %), coupling {:.3} ms",
                 t + 1,
                 o.coupled_step * 1e3,
@@ -314,7 +314,7 @@ fn trials(
                 100.0 * o.own_overhead,
                 o.coupling * 1e3
             );
-            println!("  {}", cache_state(&o));
+            outln!("  {}", cache_state(&o));
         }
         all.push(o);
     }
@@ -346,10 +346,10 @@ fn trials(
             "across_dies": state(by_state[1]),
             "unclassified": state(by_state[2]),
         });
-        println!("{v}");
+        outln!("{v}");
         return Ok(());
     }
-    println!(
+    outln!(
         "median over {} trials: {:+.1} % against the bare lattice ({wb} of them within +10 %), {:+.1} % against the own lattice ({wo} within)",
         c.trials,
         100.0 * bare,
@@ -361,7 +361,7 @@ fn trials(
         "cache sharing unknown or changed during the trial",
     ]) {
         if n > 0 {
-            println!(
+            outln!(
                 "  {what}: {n} trials, median {:+.1} % against the bare lattice ({w} within +10 %)",
                 100.0 * m
             );

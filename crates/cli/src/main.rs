@@ -5,8 +5,18 @@
 
 use clap::{Parser, Subcommand};
 
+/// `println!` for a command's output. A closed stdout (`squeeze ... | head -1`) is no error: the
+/// output nobody reads is dropped and the command goes on to its end (its files are written, its
+/// exit code stands).
+macro_rules! outln {
+    ($($t:tt)*) => {
+        $crate::stdout_line(format_args!($($t)*))
+    };
+}
+
 mod bench_cmd;
 mod membrane_cmd;
+mod outdir;
 mod run_cmd;
 mod sweep_cmd;
 mod theory_cmd;
@@ -72,7 +82,8 @@ fn main() {
         Command::Units(a) => theory_cmd::units(a),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), "error: {e:#}");
         let unstable = matches!(
             e.downcast_ref::<squeeze_sim::SimError>(),
             Some(squeeze_sim::SimError::Unstable { .. })
@@ -94,4 +105,29 @@ pub(crate) fn with_threads<R: Send>(
         .build()
         .map_err(|e| anyhow::anyhow!("cannot start {threads} threads: {e}"))?;
     pool.install(f)
+}
+
+static STDOUT_CLOSED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Writes one line to stdout (see `outln!`): a broken pipe silences the rest of the output; any
+/// other failure to write is reported once on stderr.
+pub(crate) fn stdout_line(args: std::fmt::Arguments) {
+    use std::io::Write as _;
+    use std::sync::atomic::Ordering;
+    if STDOUT_CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args).and_then(|_| out.write_all(b"\n")) {
+        STDOUT_CLOSED.store(true, Ordering::Relaxed);
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            let _ = writeln!(std::io::stderr(), "warning: writing to stdout: {e}");
+        }
+    }
+}
+
+/// Prints a warning on stderr (never fails).
+pub(crate) fn warn(msg: &str) {
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr(), "warning: {msg}");
 }

@@ -110,46 +110,97 @@ fn allowed_faces() -> String {
         .join(", ")
 }
 
+/// A number for a message: exponent form when it is huge or tiny.
+fn num(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || !a.is_finite() || (1e-3..1e6).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// Largest modulus `squeeze energy` takes (energies scale with it; beyond, they overflow).
+const MAX_MODULUS: f64 = 1e100;
+
 fn check_positive(flag: &str, v: f64) -> anyhow::Result<()> {
     if !(v.is_finite() && v > 0.0) {
-        bail!("{flag} = {v} is out of range: allowed a finite value > 0");
+        bail!(
+            "{flag} = {} is out of range: allowed a finite value > 0",
+            num(v)
+        );
     }
     Ok(())
 }
 
 fn check_nonneg(flag: &str, v: f64) -> anyhow::Result<()> {
     if !(v.is_finite() && v >= 0.0) {
-        bail!("{flag} = {v} is out of range: allowed a finite value >= 0");
+        bail!(
+            "{flag} = {} is out of range: allowed a finite value >= 0",
+            num(v)
+        );
     }
     Ok(())
 }
 
 fn print_quality(q: &Quality) {
-    println!(
+    outln!(
         "vertices {}  faces {}  edges {}",
-        q.vertices, q.faces, q.edges
+        q.vertices,
+        q.faces,
+        q.edges
     );
-    println!(
+    outln!(
         "angles      min {:.3} deg  max {:.3} deg",
-        q.min_angle_deg, q.max_angle_deg
+        q.min_angle_deg,
+        q.max_angle_deg
     );
-    println!("edge length min {:.6}  max {:.6}", q.min_edge, q.max_edge);
-    println!(
+    outln!("edge length min {:.6}  max {:.6}", q.min_edge, q.max_edge);
+    outln!(
         "face area   min {:.6}  max {:.6}  mean {:.6}  max/min {:.4}  std/mean {:.4}",
-        q.min_area, q.max_area, q.mean_area, q.area_ratio, q.area_cv
+        q.min_area,
+        q.max_area,
+        q.mean_area,
+        q.area_ratio,
+        q.area_cv
     );
-    println!("area {:.10}  volume {:.10}", q.area, q.volume);
+    outln!("area {:.10}  volume {:.10}", q.area, q.volume);
 }
 
+/// Largest icosphere frequency `squeeze mesh` makes (20 n^2 = 5,242,880 faces).
+const MAX_FREQUENCY: usize = 512;
+/// Bytes a face of a generated mesh needs at most: the mesh, its vertex index, the quality
+/// report and the text of the file.
+const BYTES_PER_FACE: u64 = 256;
+/// Largest |radius| of a generated mesh (beyond it the coordinates lose the precision the
+/// quality report and the file need).
+const MAX_RADIUS: f64 = 1e12;
+
 pub fn mesh(a: MeshArgs) -> anyhow::Result<()> {
-    let n = frequency_for_faces(a.faces).ok_or_else(|| {
-        anyhow::anyhow!(
-            "--faces {} is not allowed: must be 20 n^2 for an integer n >= 1 ({}, ...)",
-            a.faces,
-            allowed_faces()
-        )
-    })?;
-    check_positive("--radius", a.radius)?;
+    let n = frequency_for_faces(a.faces)
+        .filter(|&n| n <= MAX_FREQUENCY)
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "--faces {} is not allowed: must be 20 n^2 for an integer n in [1, {MAX_FREQUENCY}] ({}, ..., {})",
+                a.faces,
+                allowed_faces(),
+                20 * MAX_FREQUENCY * MAX_FREQUENCY
+            )
+        })?;
+    squeeze_limits::check_bytes(
+        "--faces",
+        &format!("a mesh of {} faces", a.faces),
+        (a.faces as u64).checked_mul(BYTES_PER_FACE),
+    )?;
+    if !(a.radius.is_finite() && a.radius > 0.0 && a.radius <= MAX_RADIUS) {
+        bail!(
+            "--radius = {} is out of range: allowed a finite value in (0, {MAX_RADIUS:e}]",
+            num(a.radius)
+        );
+    }
+    if a.relax > 100_000 {
+        bail!("--relax = {} is out of range: allowed [0, 100000]", a.relax);
+    }
     let format = match Format::from_path(&a.out)? {
         Format::Stl if a.binary_stl => Format::StlBinary,
         f => f,
@@ -179,9 +230,9 @@ pub fn mesh(a: MeshArgs) -> anyhow::Result<()> {
             "relax": a.relax,
             "quality": q,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!(
+        outln!(
             "wrote {} ({:?}, frequency {n}, radius {}, relax {})",
             a.out.display(),
             a.shape,
@@ -192,7 +243,7 @@ pub fn mesh(a: MeshArgs) -> anyhow::Result<()> {
         if a.shape == Shape::Sphere {
             let pi = std::f64::consts::PI;
             let r = a.radius;
-            println!(
+            outln!(
                 "vs sphere: area rel err {:.3e}, volume rel err {:.3e}",
                 (q.area - 4.0 * pi * r * r) / (4.0 * pi * r * r),
                 (q.volume - 4.0 / 3.0 * pi * r.powi(3)) / (4.0 / 3.0 * pi * r.powi(3))
@@ -216,6 +267,12 @@ pub fn energy(a: EnergyArgs) -> anyhow::Result<()> {
         ("--kappa-a-local", a.kappa_a_local),
     ] {
         check_nonneg(flag, v)?;
+        if v > MAX_MODULUS {
+            bail!(
+                "{flag} = {} is out of range: allowed [0, {MAX_MODULUS:e}]",
+                num(v)
+            );
+        }
     }
     if let Some(c0) = a.c0 {
         if a.bending != Bending::Julicher {
@@ -284,10 +341,26 @@ pub fn energy(a: EnergyArgs) -> anyhow::Result<()> {
     let x = &deformed.vertices;
     let mut f = vec![[0.0; 3]; x.len()];
     let e = membrane.forces(x, &mut f);
-    if !e.total.is_finite() {
+    let terms = [
+        ("strain", e.strain),
+        ("bending", e.bending),
+        ("volume", e.volume),
+        ("area", e.area),
+        ("area_local", e.area_local),
+        ("total", e.total),
+    ];
+    if let Some((name, v)) = terms.iter().find(|(_, v)| !v.is_finite()) {
         bail!(
-            "energy is not finite ({}): the deformed mesh has a collapsed triangle",
-            e.total
+            "the {name} energy is not finite ({v}): a collapsed triangle in the deformed mesh, or \
+             moduli (--kappa-s, --kappa-alpha, --kappa-b, --kappa-v, --kappa-a, --kappa-a-local) \
+             too large for the mesh's strains"
+        );
+    }
+    if f.iter().flatten().any(|v| !v.is_finite()) {
+        bail!(
+            "the nodal forces are not finite: a collapsed triangle in the deformed mesh, or moduli \
+             (--kappa-s, --kappa-alpha, --kappa-b, --kappa-v, --kappa-a, --kappa-a-local) too \
+             large for the mesh's strains"
         );
     }
     let (imax, fmax) = f
@@ -305,7 +378,8 @@ pub fn energy(a: EnergyArgs) -> anyhow::Result<()> {
             &[("force", Field::Vector(&f))],
             &[("I1", Field::Scalar(&i1)), ("I2", Field::Scalar(&i2))],
         );
-        std::fs::write(p, s).with_context(|| format!("writing {}", p.display()))?;
+        squeeze_limits::fsx::write_atomic(p, s.as_bytes())
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     if a.json {
         let v = serde_json::json!({
@@ -323,35 +397,35 @@ pub fn energy(a: EnergyArgs) -> anyhow::Result<()> {
             "max_force": fmax,
             "max_force_vertex": imax,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!(
+        outln!(
             "reference {} ({} vertices, {} faces), deformed {}",
             a.reference.display(),
             reference.vertices.len(),
             reference.faces.len(),
             a.mesh.display()
         );
-        println!("moduli: {moduli:?}");
-        println!("strain      {:.10e}", e.strain);
-        println!("bending     {:.10e}", e.bending);
-        println!("volume      {:.10e}", e.volume);
-        println!("area        {:.10e}", e.area);
-        println!("area_local  {:.10e}", e.area_local);
-        println!("total       {:.10e}", e.total);
-        println!(
+        outln!("moduli: {moduli:?}");
+        outln!("strain      {:.10e}", e.strain);
+        outln!("bending     {:.10e}", e.bending);
+        outln!("volume      {:.10e}", e.volume);
+        outln!("area        {:.10e}", e.area);
+        outln!("area_local  {:.10e}", e.area_local);
+        outln!("total       {:.10e}", e.total);
+        outln!(
             "surface area {:.10}  (reference {:.10}, {:+.4}%)",
             e.mesh_area,
             membrane.reference_area(),
             100.0 * (e.mesh_area / membrane.reference_area() - 1.0)
         );
-        println!(
+        outln!(
             "volume       {:.10}  (reference {:.10}, {:+.4}%)",
             e.mesh_volume,
             membrane.reference_volume(),
             100.0 * (e.mesh_volume / membrane.reference_volume() - 1.0)
         );
-        println!("largest nodal force {fmax:.6e} at vertex {imax}");
+        outln!("largest nodal force {fmax:.6e} at vertex {imax}");
     }
     Ok(())
 }

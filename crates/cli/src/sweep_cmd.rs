@@ -26,6 +26,10 @@ pub struct SweepArgs {
     /// Redraw phase.csv, phase.png and vmin.png of the sweep in DIR from DIR/points.jsonl alone.
     #[arg(long, value_name = "DIR", conflicts_with = "sweep")]
     pub plot: Option<PathBuf>,
+    /// Check the sweep file and the config of every point (keys, ranges, memory) and exit
+    /// without running.
+    #[arg(long)]
+    pub check: bool,
     /// Do not draw the outputs at the end.
     #[arg(long)]
     pub no_plot: bool,
@@ -46,7 +50,7 @@ fn check(a: &SweepArgs) -> anyhow::Result<()> {
 
 fn draw(dir: &std::path::Path) -> anyhow::Result<()> {
     let files = squeeze_sweep::output::write_all(dir)?;
-    println!(
+    outln!(
         "wrote {}",
         files
             .iter()
@@ -67,10 +71,19 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         .as_ref()
         .expect("clap requires SWEEP without --plot");
     let sweep = Sweep::from_file(path).with_context(|| format!("in {}", path.display()))?;
+    if a.check {
+        outln!(
+            "sweep OK: {} axes, {} points expected",
+            sweep.axes.len(),
+            sweep.expected_points()
+        );
+        return Ok(());
+    }
     if a.mpi {
         return run_mpi(&a, &sweep);
     }
     let opts = RunOptions::new(a.jobs, a.threads);
+    let _lock = squeeze_limits::fsx::Lock::acquire(&a.out, "squeeze sweep")?;
     let start = Instant::now();
     let pb = progress_bar();
     let mut show = |p: &SweepProgress| show_progress(&pb, p);
@@ -79,7 +92,7 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         pb.finish_and_clear();
     }
     let report = report?;
-    println!(
+    outln!(
         "sweep: {} points ({} run now, {} at once x {} threads) in {:.1} s; points in {}",
         report.points,
         report.runs,
@@ -106,7 +119,7 @@ fn run_mpi(a: &SweepArgs, sweep: &Sweep) -> anyhow::Result<()> {
     }
     // Workers (rank > 0) return None.
     if let Some(report) = r? {
-        println!(
+        outln!(
             "sweep (mpi, {} ranks): {} points ({} run now) in {:.1} s; points in {}",
             report.ranks,
             report.report.points,

@@ -15,12 +15,11 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
+/// A line of output (`outln!`: a closed stdout is no error).
 macro_rules! say {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($t)*);
-    }};
+    ($($t:tt)*) => {
+        outln!($($t)*)
+    };
 }
 
 #[path = "theory_plot.rs"]
@@ -131,6 +130,10 @@ fn density(s: &str) -> std::result::Result<f64, String> {
     parse_quantity(s, &["kg/m3", "kg/m^3"])
 }
 
+/// Largest number of values of a `from:to:n` range (each value is a row of a table, and in
+/// `phase` a root search).
+const MAX_COUNT: usize = 10_000;
+
 /// `from:to:n` (n points, inclusive).
 fn range(s: &str) -> std::result::Result<(f64, f64, usize), String> {
     let p: Vec<&str> = s.split(':').collect();
@@ -151,6 +154,11 @@ fn range(s: &str) -> std::result::Result<(f64, f64, usize), String> {
         .map_err(|_| format!("'{}' is not a count", p[2]))?;
     if n < 2 || !(a.is_finite() && b.is_finite()) || a >= b {
         return Err(format!("'{s}': need from < to and n >= 2"));
+    }
+    if n > MAX_COUNT {
+        return Err(format!(
+            "'{s}': n = {n} is out of range: allowed [2, {MAX_COUNT}]"
+        ));
     }
     Ok((a, b, n))
 }
@@ -222,7 +230,102 @@ pub struct ModelArgs {
     mass: Option<f64>,
 }
 
+/// The ranges of the model's inputs (SI): wide enough for any cell or vesicle, narrow enough
+/// that the model's arithmetic stays finite and its root searches short.
+const R0_RANGE: (f64, f64) = (1e-9, 1.0);
+/// Smallest d/R0 (the neck's stages grow without bound as d/R0 goes to 0).
+const MIN_RATIO: f64 = 1e-3;
+/// Longest finite neck, in units of R0.
+const MAX_LENGTH_R0: f64 = 1e3;
+const KAPPA_A_MAX: f64 = 1e10;
+const KAPPA_B_MAX: f64 = 1e-10;
+const ETA_RANGE: (f64, f64) = (1e-9, 1e6);
+const FORCE_MAX: f64 = 1e3;
+const MASS_MAX: f64 = 1e3;
+
+fn in_range(flag: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
+    if !(v.is_finite() && v >= lo && v <= hi) {
+        bail!(
+            "invalid --{flag} = {}: must be in [{lo:e}, {hi:e}] {unit}",
+            N(v)
+        );
+    }
+    Ok(())
+}
+
+fn positive_up_to(flag: &str, v: f64, hi: f64, unit: &str) -> Result<()> {
+    if !(v.is_finite() && v > 0.0 && v <= hi) {
+        bail!("invalid --{flag} = {}: must be in (0, {hi:e}] {unit}", N(v));
+    }
+    Ok(())
+}
+
+/// A neck length: >= 0 and at most MAX_LENGTH_R0 R0, or infinite.
+fn check_length(flag: &str, l: f64, r0: f64) -> Result<()> {
+    let max = MAX_LENGTH_R0 * r0;
+    if !(l == f64::INFINITY || (l >= 0.0 && l <= max)) {
+        bail!(
+            "invalid --{flag} = {}: must be in [0, {max:e}] m ({MAX_LENGTH_R0} R0) or inf",
+            N(l)
+        );
+    }
+    Ok(())
+}
+
+/// A driving force.
+fn check_force(f: f64) -> Result<()> {
+    positive_up_to("force", f, FORCE_MAX, "N")
+}
+
+/// Every number of a result must be finite: one that is not means the inputs lie where the
+/// model's arithmetic fails, and it is reported instead of printed.
+fn finite(values: &[(&str, f64)], flags: &str) -> Result<()> {
+    if let Some((name, v)) = values.iter().find(|(_, v)| !v.is_finite()) {
+        bail!(
+            "the result is not finite ({name} = {v}): the model's arithmetic fails for these \
+             inputs; bring {flags} nearer to typical values"
+        );
+    }
+    Ok(())
+}
+
+/// The flags of the model, for [`finite`]'s message.
+const MODEL_FLAGS: &str = "--r0, --d/--ratio, --l, --kappa-a/--kappa-b, --eta and --mass";
+
 impl ModelArgs {
+    /// Range checks of every input.
+    fn check(&self) -> Result<()> {
+        in_range("r0", self.r0, R0_RANGE.0, R0_RANGE.1, "m")?;
+        match self.d {
+            Some(d) => {
+                let lo = MIN_RATIO * self.r0;
+                if !(d.is_finite() && d >= lo && d < self.r0) {
+                    bail!(
+                        "invalid --d = {}: must be in [{lo:e}, {:e}) m (d/R0 in [{MIN_RATIO}, 1))",
+                        N(d),
+                        self.r0
+                    );
+                }
+            }
+            None => {
+                if !(self.ratio.is_finite() && self.ratio >= MIN_RATIO && self.ratio < 1.0) {
+                    bail!(
+                        "invalid --ratio = {}: must be in [{MIN_RATIO}, 1)",
+                        N(self.ratio)
+                    );
+                }
+            }
+        }
+        check_length("l", self.l, self.r0)?;
+        positive_up_to("kappa-a", self.kappa_a, KAPPA_A_MAX, "J/m^2")?;
+        positive_up_to("kappa-b", self.kappa_b, KAPPA_B_MAX, "J")?;
+        in_range("eta", self.eta, ETA_RANGE.0, ETA_RANGE.1, "Pa s")?;
+        if let Some(m) = self.mass {
+            positive_up_to("mass", m, MASS_MAX, "kg")?;
+        }
+        Ok(())
+    }
+
     fn material(&self) -> Material {
         match self.model {
             ModelKind::Capsule => Material::capsule(self.kappa_a),
@@ -301,8 +404,31 @@ fn flag_error(e: squeeze_theory::TheoryError) -> anyhow::Error {
 
 #[derive(Args)]
 pub struct TheoryArgs {
+    /// Give up (exit 2) when the command has not finished after this many seconds.
+    #[arg(
+        long,
+        global = true,
+        default_value_t = 600.0,
+        allow_hyphen_values = true
+    )]
+    max_seconds: f64,
     #[command(subcommand)]
     cmd: TheoryCommand,
+}
+
+/// Ends the process with exit code 2 and a message once `seconds` have passed: a root search
+/// that cannot converge must not run on without a word.
+fn time_cap(seconds: f64) {
+    std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_secs_f64(seconds));
+        use std::io::Write as _;
+        let _ = writeln!(
+            std::io::stderr(),
+            "error: --max-seconds = {seconds}: the command did not finish in time; its inputs \
+             are likely far from the model's typical range (or raise --max-seconds)"
+        );
+        std::process::exit(2);
+    });
 }
 
 #[derive(Subcommand)]
@@ -486,6 +612,13 @@ pub struct UnitsArgs {
 // Commands.
 
 pub fn run(a: TheoryArgs) -> Result<()> {
+    if !(a.max_seconds.is_finite() && a.max_seconds > 0.0 && a.max_seconds <= 1e6) {
+        bail!(
+            "invalid --max-seconds = {}: must be in (0, 1e6]",
+            N(a.max_seconds)
+        );
+    }
+    time_cap(a.max_seconds);
     match a.cmd {
         TheoryCommand::Energy(a) => energy_cmd(a),
         TheoryCommand::Barrier(a) => barrier_cmd(a),
@@ -517,7 +650,8 @@ fn write_csv(
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
     }
-    std::fs::write(path, s).with_context(|| format!("writing {}", path.display()))
+    squeeze_limits::fsx::write_atomic(path, s.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 fn print_json<T: Serialize>(v: &T) -> Result<()> {
@@ -603,9 +737,26 @@ fn energy_cmd(a: EnergyArgs) -> Result<()> {
     if a.points < 2 || a.points > 1_000_000 {
         bail!("invalid --points = {}: must be in [2, 1000000]", a.points);
     }
+    a.m.check()?;
     let p = a.m.passage()?;
     let r = energy_report(&p);
     let (rows, labels) = energy_curve(&p, a.points);
+    finite(
+        &[
+            ("energy of the free sphere", r.energy_free),
+            ("entry jump", r.entry_jump),
+            ("barrier", r.barrier),
+            ("max dE/dx", r.max_slope),
+            ("spherocylinder barrier", r.spherocylinder_barrier),
+        ],
+        MODEL_FLAGS,
+    )?;
+    for row in &rows {
+        finite(
+            &[("E(x)", row[1]), ("dE/dx", row[2]), ("x", row[0])],
+            MODEL_FLAGS,
+        )?;
+    }
     if let Some(path) = &a.out.csv {
         write_csv(
             path,
@@ -676,9 +827,9 @@ fn fmt_len(l: f64) -> String {
 }
 
 fn check_ratios(r: (f64, f64, usize)) -> Result<()> {
-    if !(r.0 > 0.0 && r.1 < 1.0) {
+    if !(r.0 >= MIN_RATIO && r.1 < 1.0) {
         bail!(
-            "invalid --ratios = {}:{}:{}: d/R0 must lie in (0, 1)",
+            "invalid --ratios = {}:{}:{}: d/R0 must lie in [{MIN_RATIO}, 1)",
             r.0,
             r.1,
             r.2
@@ -721,8 +872,18 @@ fn barrier_table(m: &ModelArgs, ratios: &[f64], lengths: &[f64]) -> Result<Vec<B
 }
 
 fn barrier_cmd(a: BarrierArgs) -> Result<()> {
+    a.m.check()?;
     check_ratios(a.ratios)?;
+    for &l in &a.lengths {
+        check_length("lengths", l, a.m.r0)?;
+    }
     let rows = barrier_table(&a.m, &grid(a.ratios), &a.lengths)?;
+    for r in &rows {
+        finite(
+            &[("barrier", r.barrier), ("max dE/dx", r.max_slope)],
+            MODEL_FLAGS,
+        )?;
+    }
     if let Some(path) = &a.out.csv {
         let t: Vec<Vec<f64>> = rows
             .iter()
@@ -787,12 +948,8 @@ struct TrajectoryReport {
 
 fn trajectory_cmd(a: TrajectoryArgs) -> Result<()> {
     a.m.check_eta()?;
-    if !(a.force.is_finite() && a.force > 0.0) {
-        bail!(
-            "invalid --force = {}: must be a finite number > 0 (N)",
-            N(a.force)
-        );
-    }
+    a.m.check()?;
+    check_force(a.force)?;
     if !(a.rtol > 1e-14 && a.rtol < 1e-2) {
         bail!("invalid --rtol = {}: must be in (1e-14, 1e-2)", a.rtol);
     }
@@ -830,6 +987,17 @@ fn trajectory_cmd(a: TrajectoryArgs) -> Result<()> {
         overdamped_critical_force: p.max_force().value,
         steps: tr.steps,
     };
+    finite(
+        &[
+            ("v_min", r.v_min),
+            ("x at v_min", r.x_at_v_min),
+            ("passage time", r.passage_time.unwrap_or(0.0)),
+            ("stuck position", r.x_stop.unwrap_or(0.0)),
+            ("free velocity", r.v_free),
+            ("overdamped F*", r.overdamped_critical_force),
+        ],
+        &format!("--force, {MODEL_FLAGS}"),
+    )?;
     if a.out.json {
         return print_json(&r);
     }
@@ -854,12 +1022,14 @@ fn trajectory_cmd(a: TrajectoryArgs) -> Result<()> {
 
 fn critical_cmd(a: CriticalArgs) -> Result<()> {
     a.m.check_eta()?;
+    a.m.check()?;
     match a.force {
         None => {
             let p = a.m.passage()?;
             let d = a.m.dynamics(a.dynamics.unwrap_or(DynamicsArg::Inertial))?;
             let t = Instant::now();
             let c = critical_force(&p, a.m.eta, d, 1e-9).map_err(flag_error)?;
+            finite(&[("F*", c.force), ("max dE/dx", c.max_slope)], MODEL_FLAGS)?;
             #[derive(Serialize)]
             struct R {
                 model: &'static str,
@@ -902,12 +1072,7 @@ fn critical_cmd(a: CriticalArgs) -> Result<()> {
             );
         }
         Some(f) => {
-            if !(f.is_finite() && f > 0.0) {
-                bail!(
-                    "invalid --force = {}: must be a finite number > 0 (N)",
-                    N(f)
-                );
-            }
+            check_force(f)?;
             check_ratios(a.ratios)?;
             let d =
                 a.m.dynamics(a.dynamics.unwrap_or(DynamicsArg::Overdamped))?;
@@ -1040,6 +1205,10 @@ fn modulus_boundary(
 }
 
 fn phase_cmd(a: PhaseArgs) -> Result<()> {
+    a.m.check()?;
+    if let Some(f) = a.force {
+        check_force(f)?;
+    }
     a.m.check_eta()?;
     check_ratios(a.ratios)?;
     let material = a.m.material();
@@ -1071,6 +1240,9 @@ fn phase_cmd(a: PhaseArgs) -> Result<()> {
             )
         }
     };
+    for (r, y) in &pts {
+        finite(&[("d/R0", *r), ("boundary", *y)], MODEL_FLAGS)?;
+    }
     let csv = a.out.join(format!("{file}.csv"));
     let png = a.out.join(format!("{file}.png"));
     let header = match a.kind {
@@ -1125,13 +1297,22 @@ struct SpineRow {
 }
 
 fn spine_table(a: &SpineArgs) -> Result<Vec<SpineRow>> {
-    if !(a.neck_min > 0.0 && a.neck_min <= a.neck_max && a.neck_max < a.r0) {
-        bail!("invalid --neck-min/--neck-max = {:e}/{:e}: need 0 < neck-min <= neck-max < r0 = {:e} m", a.neck_min, a.neck_max, a.r0);
+    in_range("r0", a.r0, R0_RANGE.0, R0_RANGE.1, "m")?;
+    positive_up_to("kappa-b", a.kappa_b, KAPPA_B_MAX, "J")?;
+    check_length("l", a.l, a.r0)?;
+    if !(a.neck_min >= MIN_RATIO * a.r0 && a.neck_min <= a.neck_max && a.neck_max < a.r0) {
+        bail!(
+            "invalid --neck-min/--neck-max = {:e}/{:e}: need {:e} <= neck-min <= neck-max < r0 = {:e} m",
+            a.neck_min,
+            a.neck_max,
+            MIN_RATIO * a.r0,
+            a.r0
+        );
     }
     if a.n < 1 || a.n > 10_000 {
         bail!("invalid --n = {}: must be in [1, 10000]", a.n);
     }
-    if !(a.motor_min > 0.0 && a.motor_min <= a.motor_max && a.motor_max.is_finite()) {
+    if !(a.motor_min > 0.0 && a.motor_min <= a.motor_max && a.motor_max <= FORCE_MAX) {
         bail!(
             "invalid --motor-min/--motor-max = {:e}/{:e}: need 0 < motor-min <= motor-max",
             a.motor_min,
@@ -1171,6 +1352,10 @@ fn spine_table(a: &SpineArgs) -> Result<Vec<SpineRow>> {
                 .force
             }
         };
+        finite(
+            &[("critical force", f)],
+            "--r0, --kappa-b, --neck-min, --neck-max and --l",
+        )?;
         out.push(SpineRow {
             neck_radius: d,
             ratio: d / a.r0,
@@ -1300,10 +1485,9 @@ fn figures_cmd(a: FiguresArgs) -> Result<()> {
             N(a.kappa_a)
         );
     }
-    if a.l.is_nan() || a.l < 0.0 {
-        bail!("invalid --l = {}: must be >= 0 (or inf)", N(a.l));
-    }
+    positive_up_to("kappa-a", a.kappa_a, KAPPA_A_MAX, "J/m^2")?;
     let r0 = 1e-6;
+    check_length("l", a.l, r0)?;
     let um = 1e-6;
     let lengths = [0.0, 0.5 * um, um, 2.0 * um, 4.0 * um, f64::INFINITY];
     let len_name = |l: f64| {
@@ -1619,6 +1803,15 @@ fn figures_cmd(a: FiguresArgs) -> Result<()> {
 }
 
 pub fn units(a: UnitsArgs) -> Result<()> {
+    in_range("nu", a.nu, 1e-12, 1e3, "m^2/s")?;
+    in_range("cs", a.cs, 1e-6, 1e8, "m/s")?;
+    in_range("rho", a.rho, 1e-6, 1e6, "kg/m^3")?;
+    if !(a.tau.is_finite() && a.tau > 0.5 && a.tau <= 20.0) {
+        bail!(
+            "invalid --tau = {}: must be in (0.5, 20] (as fluid.tau of a run config)",
+            N(a.tau)
+        );
+    }
     let u = Units::from_fluid(a.nu, a.cs, a.rho, a.tau).map_err(flag_error)?;
     #[derive(Serialize)]
     struct R {
@@ -1655,6 +1848,22 @@ pub fn units(a: UnitsArgs) -> Result<()> {
         bending_modulus_j: u.bending_modulus(),
         energy_j: u.energy(),
     };
+    finite(
+        &[
+            ("nu_lattice", r.nu_lattice),
+            ("dx", r.dx_m),
+            ("dt", r.dt_s),
+            ("velocity", r.velocity_m_per_s),
+            ("mass", r.mass_kg),
+            ("force", r.force_n),
+            ("force density", r.force_density_n_per_m3),
+            ("pressure", r.pressure_pa),
+            ("surface modulus", r.surface_modulus_n_per_m),
+            ("bending modulus", r.bending_modulus_j),
+            ("energy", r.energy_j),
+        ],
+        "--nu, --cs, --rho and --tau",
+    )?;
     if a.json {
         return print_json(&r);
     }

@@ -20,6 +20,7 @@ pub fn is_run_file(name: &str) -> bool {
             | "checkpoint.bin"
             | "run.pvd"
             | "fluid.vti"
+            | "fluid.vtk"
             | "trajectory.png"
             | "shape.png"
     ) || (name.starts_with("membrane_") && name.ends_with(".vtp"))

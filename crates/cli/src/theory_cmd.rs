@@ -235,7 +235,8 @@ pub struct ModelArgs {
 const R0_RANGE: (f64, f64) = (1e-9, 1.0);
 /// Smallest d/R0 (the neck's stages grow without bound as d/R0 goes to 0).
 const MIN_RATIO: f64 = 1e-3;
-/// Longest finite neck, in units of R0.
+/// Shortest and longest finite neck besides 0, in units of R0.
+const MIN_LENGTH_R0: f64 = 1e-6;
 const MAX_LENGTH_R0: f64 = 1e3;
 const KAPPA_A_MAX: f64 = 1e10;
 const KAPPA_B_MAX: f64 = 1e-10;
@@ -260,12 +261,14 @@ fn positive_up_to(flag: &str, v: f64, hi: f64, unit: &str) -> Result<()> {
     Ok(())
 }
 
-/// A neck length: >= 0 and at most MAX_LENGTH_R0 R0, or infinite.
+/// A neck length: 0, between MIN_LENGTH_R0 R0 and MAX_LENGTH_R0 R0, or infinite (a length of a
+/// few rounding units of the positions leaves the root searches nothing to resolve).
 fn check_length(flag: &str, l: f64, r0: f64) -> Result<()> {
-    let max = MAX_LENGTH_R0 * r0;
-    if !(l == f64::INFINITY || (l >= 0.0 && l <= max)) {
+    let (min, max) = (MIN_LENGTH_R0 * r0, MAX_LENGTH_R0 * r0);
+    if !(l == 0.0 || l == f64::INFINITY || (l >= min && l <= max)) {
         bail!(
-            "invalid --{flag} = {}: must be in [0, {max:e}] m ({MAX_LENGTH_R0} R0) or inf",
+            "invalid --{flag} = {}: must be 0, in [{min:e}, {max:e}] m ({MIN_LENGTH_R0:e} to \
+             {MAX_LENGTH_R0} R0), or inf",
             N(l)
         );
     }

@@ -44,19 +44,41 @@ fn r01_a_closed_stdout_is_a_normal_exit() {
     let r = closed_stdout(&d, &["mesh", "--faces", "320", "--out", "a.obj"]);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     assert!(d.join("a.obj").exists());
-    let r = closed_stdout(&d, &["mesh", "--faces", "80", "--radius", "1.1", "--out", "b.obj"]);
+    let r = closed_stdout(
+        &d,
+        &["mesh", "--faces", "80", "--radius", "1.1", "--out", "b.obj"],
+    );
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     let r = closed_stdout(
         &d,
-        &["energy", "--mesh", "b.obj", "--reference", "a.obj", "--json"],
+        &[
+            "energy",
+            "--mesh",
+            "b.obj",
+            "--reference",
+            "a.obj",
+            "--json",
+        ],
     );
     // Different meshes: an error on stderr, still no panic.
     r.ended_cleanly("energy | head");
-    let r = closed_stdout(&d, &["mesh", "--faces", "320", "--radius", "1.1", "--out", "c.obj"]);
+    let r = closed_stdout(
+        &d,
+        &[
+            "mesh", "--faces", "320", "--radius", "1.1", "--out", "c.obj",
+        ],
+    );
     assert_eq!(r.code, Some(0));
     let r = closed_stdout(
         &d,
-        &["energy", "--mesh", "c.obj", "--reference", "a.obj", "--json"],
+        &[
+            "energy",
+            "--mesh",
+            "c.obj",
+            "--reference",
+            "a.obj",
+            "--json",
+        ],
     );
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     let r = closed_stdout(&d, &["theory", "energy", "--json", "--points", "100000"]);
@@ -72,7 +94,11 @@ fn r02_a_failed_plot_keeps_the_result() {
     let r = run_in(&d, &["run", &cfg, "--out", "run"]);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     assert!(r.stderr.contains("warning") && r.stderr.contains("trajectory.png"));
-    assert!(r.stdout.contains("max-steps after 300 steps"), "{}", r.stdout);
+    assert!(
+        r.stdout.contains("max-steps after 300 steps"),
+        "{}",
+        r.stdout
+    );
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("run/summary.json")).unwrap())
             .unwrap();
@@ -135,8 +161,16 @@ fn r04_r17_capsule_positions_outside_the_domain_name_their_key() {
 #[test]
 fn r05_off_headers_with_huge_counts_are_refused() {
     let d = tmp("bad", "r05");
-    for header in ["18446744073709551615 1 0", "1000000000000 320 0", "3 99999999999 0"] {
-        write(&d, "h.off", &format!("OFF\n{header}\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"));
+    for header in [
+        "18446744073709551615 1 0",
+        "1000000000000 320 0",
+        "3 99999999999 0",
+    ] {
+        write(
+            &d,
+            "h.off",
+            &format!("OFF\n{header}\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+        );
         let r = run_in(&d, &["energy", "--mesh", "h.off", "--reference", "h.off"]);
         r.refused_naming("h.off", header);
         assert!(r.stderr.contains("header counts"), "{}", r.stderr);
@@ -181,7 +215,9 @@ plots = false
 fn r07_sweep_grid_sizes_do_not_overflow() {
     let d = tmp("bad", "r07");
     let axis = |key: &str, steps: usize| {
-        format!("[[axis]]\nkey = \"{key}\"\nfrom = 1\nto = 2\nsteps = {steps}\nscale = \"linear\"\n")
+        format!(
+            "[[axis]]\nkey = \"{key}\"\nfrom = 1\nto = 2\nsteps = {steps}\nscale = \"linear\"\n"
+        )
     };
     let keys = [
         "fluid.tau",
@@ -282,7 +318,11 @@ fn r11_arrays_longer_than_3_name_the_key() {
             "body_force = [2e-4, 0, 0, 1.0, \"junk\"]",
             "fluid.body_force",
         ),
-        ("body_force = [5e-4, 0, 0]", "body_force = [5e-4]", "fluid.body_force"),
+        (
+            "body_force = [5e-4, 0, 0]",
+            "body_force = [5e-4]",
+            "fluid.body_force",
+        ),
         (
             "release_distance = 5.0",
             "position = [10.0, 7.5, 7.5, 1.0]",
@@ -377,12 +417,24 @@ fn r15_non_finite_results_are_errors_naming_the_flag() {
         Some(0)
     );
     assert_eq!(
-        run_in(&d, &["mesh", "--faces", "80", "--radius", "9", "--out", "m.off"]).code,
+        run_in(
+            &d,
+            &["mesh", "--faces", "80", "--radius", "9", "--out", "m.off"]
+        )
+        .code,
         Some(0)
     );
     let r = run_in(
         &d,
-        &["energy", "--mesh", "m.off", "--reference", "r.off", "--kappa-s", "1e308"],
+        &[
+            "energy",
+            "--mesh",
+            "m.off",
+            "--reference",
+            "r.off",
+            "--kappa-s",
+            "1e308",
+        ],
     );
     r.refused_naming("--kappa-s", "energy --kappa-s 1e308");
 }
@@ -396,13 +448,23 @@ fn r16_theory_searches_are_bounded() {
         &["theory", "critical", "--model", "vesicle", "--d", "1e-20"],
     )
     .refused_naming("--d", "critical --d 1e-20");
-    run_in(&d, &["theory", "figures", "--l", "1e300", "--out", "f"]).refused_naming("--l", "figures");
+    run_in(&d, &["theory", "figures", "--l", "1e300", "--out", "f"])
+        .refused_naming("--l", "figures");
     assert!(t.elapsed().as_secs() < 10);
     // A search that would take long ends at the time cap.
     let t = std::time::Instant::now();
     let r = run_in(
         &d,
-        &["theory", "phase", "--ratios", "0.001:0.99:10000", "--out", "ph", "--max-seconds", "1"],
+        &[
+            "theory",
+            "phase",
+            "--ratios",
+            "0.001:0.99:10000",
+            "--out",
+            "ph",
+            "--max-seconds",
+            "1",
+        ],
     );
     r.refused_naming("--max-seconds", "time cap");
     assert!(t.elapsed().as_secs() < 10);
@@ -419,11 +481,23 @@ fn r17_messages_name_the_key_and_clip_long_values() {
     );
     let r = run_in(&d, &["run", &cfg, "--out", "run"]);
     r.refused_naming("kernel", "long string");
-    assert!(r.stderr.len() < 10_000, "{} bytes of stderr", r.stderr.len());
-    let cfg = write(&d, "k.toml", &TINY.replace("radius = 2.0", &format!("radius = \"{long}\"")));
+    assert!(
+        r.stderr.len() < 10_000,
+        "{} bytes of stderr",
+        r.stderr.len()
+    );
+    let cfg = write(
+        &d,
+        "k.toml",
+        &TINY.replace("radius = 2.0", &format!("radius = \"{long}\"")),
+    );
     let r = run_in(&d, &["run", &cfg, "--out", "run"]);
     r.ended_cleanly("long radius");
-    assert!(r.stderr.len() < 10_000, "{} bytes of stderr", r.stderr.len());
+    assert!(
+        r.stderr.len() < 10_000,
+        "{} bytes of stderr",
+        r.stderr.len()
+    );
     let r = run_in(&d, &["mesh", "--radius", "1e308", "--out", "a.obj"]);
     r.refused_naming("--radius", "mesh --radius");
     assert!(!r.stderr.contains("duplicates"));

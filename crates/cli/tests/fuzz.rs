@@ -574,9 +574,7 @@ fn fuzzed_theory_arguments_exit_2_naming_the_flag() {
         if r.code == Some(2) {
             assert!(r.stderr.contains("--"), "{what}\n{}", r.stderr);
         } else {
-            for bad in ["NaN"] {
-                assert!(!r.stdout.contains(bad), "{what}: {}", r.stdout);
-            }
+            assert!(!r.stdout.contains("NaN"), "{what}: {}", r.stdout);
         }
     }
 }

@@ -55,7 +55,7 @@ pub fn parse_size(s: &str) -> Option<u64> {
     };
     let v: f64 = num.trim().parse().ok()?;
     let b = v * mult as f64;
-    (b.is_finite() && b >= 1.0 && b < 1.8e19).then_some(b as u64)
+    (1.0..1.8e19).contains(&b).then_some(b as u64)
 }
 
 fn meminfo_total() -> Option<u64> {

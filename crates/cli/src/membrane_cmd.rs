@@ -194,7 +194,7 @@ pub fn mesh(a: MeshArgs) -> anyhow::Result<()> {
     )?;
     if !(a.radius.is_finite() && a.radius > 0.0 && a.radius <= MAX_RADIUS) {
         bail!(
-            "--radius = {} is out of range: allowed a finite value in (0, {MAX_RADIUS:e}]",
+            "--radius = {} is out of range: allowed a finite value > 0 and at most {MAX_RADIUS:e}",
             num(a.radius)
         );
     }

@@ -79,11 +79,16 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
+    // One process writes the folder: this one, or rank 0 of an MPI run.
+    let _lock = if !a.mpi || mpi_rank_from_env() == 0 {
+        Some(squeeze_limits::fsx::Lock::acquire(&a.out, "squeeze sweep")?)
+    } else {
+        None
+    };
     if a.mpi {
         return run_mpi(&a, &sweep);
     }
     let opts = RunOptions::new(a.jobs, a.threads);
-    let _lock = squeeze_limits::fsx::Lock::acquire(&a.out, "squeeze sweep")?;
     let start = Instant::now();
     let pb = progress_bar();
     let mut show = |p: &SweepProgress| show_progress(&pb, p);
@@ -105,6 +110,14 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         draw(&a.out)?;
     }
     Ok(())
+}
+
+/// This process's MPI rank as the launcher sets it (Open MPI, MPICH/PMI, PMIx); 0 without one.
+fn mpi_rank_from_env() -> u32 {
+    ["OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.parse().ok())
+        .unwrap_or(0)
 }
 
 #[cfg(feature = "mpi")]

@@ -227,6 +227,24 @@ fn fuzzed_run_configs_exit_cleanly_naming_the_key() {
         refused > 50,
         "only {refused} refusals: the mutations are too mild"
     );
+    assert_children_within_budget();
+}
+
+/// The largest resident set of any child so far stays within the budget it was given, plus
+/// what the binary itself occupies.
+fn assert_children_within_budget() {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: getrusage only fills the struct it is given.
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        assert_eq!(unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut u) }, 0);
+        let peak = u.ru_maxrss as u64 * 1024;
+        let allowed = common::BUDGET_BYTES + (128 << 20);
+        assert!(
+            peak <= allowed,
+            "a child used {peak} bytes, more than its budget allows ({allowed})"
+        );
+    }
 }
 
 const SWEEP_BASE: &str = r#"

@@ -7,6 +7,8 @@ use std::process::{Command, Output, Stdio};
 
 /// The budget the child is given (`SQUEEZE_MEMORY_LIMIT`).
 pub const BUDGET: &str = "512M";
+/// [`BUDGET`] in bytes.
+pub const BUDGET_BYTES: u64 = 512 << 20;
 /// The child's address-space limit: the budget plus room for the binary, its threads' stacks
 /// and malloc's arenas. An allocation the budget did not allow fails against it (an abort,
 /// which the tests see), without touching the machine's memory.

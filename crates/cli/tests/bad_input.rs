@@ -149,7 +149,7 @@ fn r04_r17_capsule_positions_outside_the_domain_name_their_key() {
         // Past the neck's exit face (x = 24.5).
         ("position = [30.0, 7.5, 7.5]", "container.position"),
         ("release_distance = 1e300", "container.release_distance"),
-        ("release_distance = 40.0", "container.release_distance"),
+        ("release_distance = 31.0", "container.release_distance"),
     ] {
         let cfg = write(&d, "p.toml", &TINY.replace("release_distance = 5.0", to));
         let r = run_in(&d, &["run", &cfg, "--out", "run"]);

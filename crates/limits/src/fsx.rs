@@ -159,8 +159,10 @@ impl std::fmt::Display for LockError {
             LockError::Held { dir, pid, what } => write!(
                 f,
                 "{} is in use by another squeeze ({what}, pid {pid}); wait for it to end or stop it \
-                 (a lock left by a process that no longer runs is taken over by itself)",
-                dir.display()
+                 (a lock left by a process that no longer runs is taken over by itself; if pid \
+                 {pid} is no squeeze, remove {})",
+                dir.display(),
+                dir.join(LOCK).display()
             ),
             LockError::Io { path, error } => write!(f, "{}: {error}", path.display()),
         }

@@ -225,10 +225,11 @@ pub fn read_off(text: &str) -> Result<Mesh, IoError> {
     let nv = count("vertex count")?;
     let nf = count("face count")?;
     let _ne = count("edge count")?;
-    // Each vertex takes at least 6 bytes ("0 0 0\n") and each face 8 ("3 0 1 2\n"): counts the
-    // file cannot hold are refused before anything is allocated for them.
+    // Each vertex takes at least 6 bytes ("0 0 0\n") and each face 8 ("3 0 1 2\n"): counts far
+    // beyond what the file holds are refused before anything is allocated for them (a file
+    // cut short a little is reported where it ends).
     let room = text.len() as u64;
-    if nv as u64 > room / 6 || nf as u64 > room / 8 || nv > u32::MAX as usize {
+    if nv as u64 > room / 2 || nf as u64 > room / 2 || nv > u32::MAX as usize {
         return Err(IoError::Invalid {
             format: F,
             message: format!(

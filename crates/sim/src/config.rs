@@ -376,43 +376,49 @@ impl ContainerConfig {
                 return err("position", format!("must be finite, got {p:?}"));
             }
         }
-        // The centre inside the domain (node range), and not past the neck's exit face: a run
-        // drives the capsule through the neck from its entry side.
-        let dims = [geom.nx, geom.ny, geom.nz];
-        for (a, (&v, n)) in c.iter().zip(dims).enumerate() {
-            let hi = (n - 1) as f64;
-            if !(v >= 0.0 && v <= hi) {
-                let axis = ["x", "y", "z"][a];
-                let limit = ["nx", "ny", "nz"][a];
-                let msg = if self.position.is_some() {
-                    format!(
-                        "the centre must lie inside the domain: {axis} in [0, {limit} - 1 = {hi}], got {}",
-                        fmt_value(v)
-                    )
-                } else {
-                    format!(
-                        "puts the centre at {axis} = {}, outside the domain [0, {limit} - 1 = {hi}]; \
-                         allowed release_distance in [0, {}] (the neck entry face), got {}",
-                        fmt_value(v),
-                        match geom.neck {
-                            Neck::Finite { entry, .. } => entry as f64 - 0.5,
-                            _ => 0.0,
-                        },
-                        fmt_value(self.release_distance)
-                    )
-                };
-                return err(key, msg);
+        if self.position.is_some() {
+            // An explicit centre: inside the domain (the node range), and not past the neck's
+            // exit face (a run drives the capsule through the neck from its entry side).
+            let dims = [geom.nx, geom.ny, geom.nz];
+            for (a, (&v, n)) in c.iter().zip(dims).enumerate() {
+                let hi = (n - 1) as f64;
+                if !(v >= 0.0 && v <= hi) {
+                    return err(
+                        "position",
+                        format!(
+                            "the centre must lie inside the domain: {} in [0, {} - 1 = {hi}], got {}",
+                            ["x", "y", "z"][a],
+                            ["nx", "ny", "nz"][a],
+                            fmt_value(v)
+                        ),
+                    );
+                }
             }
-        }
-        if let Neck::Finite { length, entry, .. } = geom.neck {
-            let exit = entry as f64 + length as f64 - 0.5;
-            if c[0] > exit {
+            if let Neck::Finite { length, entry, .. } = geom.neck {
+                let exit = entry as f64 + length as f64 - 0.5;
+                if c[0] > exit {
+                    return err(
+                        "position",
+                        format!(
+                            "the centre x = {} lies past the neck's exit face x = {exit}; a capsule \
+                             starts in front of the neck or in it (x <= {exit})",
+                            fmt_value(c[0])
+                        ),
+                    );
+                }
+            }
+        } else if let Neck::Finite { length, .. } = geom.neck {
+            // The default centre, release_distance in front of the entry face, may lie below
+            // x = 0 (the channel is periodic along x), but within one period: in front of the
+            // periodic image of the neck's exit.
+            let max = (geom.nx - length) as f64;
+            if self.release_distance > max {
                 return err(
-                    key,
+                    "release_distance",
                     format!(
-                        "the centre x = {} lies past the neck's exit face x = {exit}; a capsule \
-                         starts in front of the neck or in it (x <= {exit})",
-                        fmt_value(c[0])
+                        "must lie in [0, nx - neck_length = {max}] (the capsule starts within one \
+                         period in front of the neck entry), got {}",
+                        fmt_value(self.release_distance)
                     ),
                 );
             }

@@ -26,6 +26,10 @@ pub struct SweepArgs {
     /// Redraw phase.csv, phase.png and vmin.png of the sweep in DIR from DIR/points.jsonl alone.
     #[arg(long, value_name = "DIR", conflicts_with = "sweep")]
     pub plot: Option<PathBuf>,
+    /// Check the sweep file and the config of every point (keys, ranges, memory) and exit
+    /// without running.
+    #[arg(long)]
+    pub check: bool,
     /// Do not draw the outputs at the end.
     #[arg(long)]
     pub no_plot: bool,
@@ -46,7 +50,7 @@ fn check(a: &SweepArgs) -> anyhow::Result<()> {
 
 fn draw(dir: &std::path::Path) -> anyhow::Result<()> {
     let files = squeeze_sweep::output::write_all(dir)?;
-    println!(
+    outln!(
         "wrote {}",
         files
             .iter()
@@ -67,6 +71,20 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         .as_ref()
         .expect("clap requires SWEEP without --plot");
     let sweep = Sweep::from_file(path).with_context(|| format!("in {}", path.display()))?;
+    if a.check {
+        outln!(
+            "sweep OK: {} axes, {} points expected",
+            sweep.axes.len(),
+            sweep.expected_points()
+        );
+        return Ok(());
+    }
+    // One process writes the folder: this one, or rank 0 of an MPI run.
+    let _lock = if !a.mpi || mpi_rank_from_env() == 0 {
+        Some(squeeze_limits::fsx::Lock::acquire(&a.out, "squeeze sweep")?)
+    } else {
+        None
+    };
     if a.mpi {
         return run_mpi(&a, &sweep);
     }
@@ -79,7 +97,7 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         pb.finish_and_clear();
     }
     let report = report?;
-    println!(
+    outln!(
         "sweep: {} points ({} run now, {} at once x {} threads) in {:.1} s; points in {}",
         report.points,
         report.runs,
@@ -94,6 +112,14 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// This process's MPI rank as the launcher sets it (Open MPI, MPICH/PMI, PMIx); 0 without one.
+fn mpi_rank_from_env() -> u32 {
+    ["OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.parse().ok())
+        .unwrap_or(0)
+}
+
 #[cfg(feature = "mpi")]
 fn run_mpi(a: &SweepArgs, sweep: &Sweep) -> anyhow::Result<()> {
     let start = Instant::now();
@@ -106,7 +132,7 @@ fn run_mpi(a: &SweepArgs, sweep: &Sweep) -> anyhow::Result<()> {
     }
     // Workers (rank > 0) return None.
     if let Some(report) = r? {
-        println!(
+        outln!(
             "sweep (mpi, {} ranks): {} points ({} run now) in {:.1} s; points in {}",
             report.ranks,
             report.report.points,

@@ -21,7 +21,9 @@
 //! register holding x = 0 (or x = nx - 1) masks the lane whose link crosses the boundary out of
 //! the plain access and reads (writes) it at the other end of the row, so a periodic box has no
 //! edge nodes at all. Halfway bounce-back on a wall link is a redirection inside the node's
-//! own slots, with the moving-wall term -6 w_i rho_0 (c_i . u_wall), rho_0 = 1.
+//! own slots, with the moving-wall term -6 w_i rho_0 (c_i . u_wall), rho_0 = 1. Wall links
+//! whose wall is not halfway (curved walls) are corrected after the sweep by interpolated
+//! bounce-back ([`CurvedLink`]).
 
 use rayon::prelude::*;
 

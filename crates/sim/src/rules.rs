@@ -133,10 +133,8 @@ impl Tracker {
             self.v_min_step = Some(step);
         }
         if rear > neck.x_out {
-            // Only a capsule that was in the neck has passed it.
-            if self.v_min.is_none() {
-                return None;
-            }
+            // Only a capsule that was in the neck (v_min recorded) has passed it.
+            self.v_min?;
             self.exit_step = Some(step);
             return Some((
                 Outcome::Pass,

@@ -22,7 +22,11 @@ fn bundled_examples_are_valid() {
             let c = cfg.container.as_ref().unwrap();
             let g = cfg.validate().unwrap();
             // The paper's grid, or the one with the axis on a node (`_grid53`).
-            let n = if p.to_string_lossy().contains("grid53") { 53 } else { 52 };
+            let n = if p.to_string_lossy().contains("grid53") {
+                53
+            } else {
+                52
+            };
             assert_eq!((g.nx, g.ny, g.nz), (208, n, n));
             assert_eq!(c.faces, 1280);
             // Released 25 nodes in front of the neck entry (x = 54 - 1/2), on the axis.

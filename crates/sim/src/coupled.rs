@@ -753,6 +753,8 @@ pub struct UnstableInfo {
 #[derive(Clone, Debug, Serialize)]
 pub struct CoupledSummary {
     pub squeeze_version: &'static str,
+    /// [`crate::PHYSICS_VERSION`].
+    pub physics_version: u32,
     pub kind: &'static str,
     /// pass, stuck, unstable or undecided.
     pub outcome: String,
@@ -810,10 +812,12 @@ pub fn neck_span(geom: &Geometry) -> Option<NeckSpan> {
 }
 
 const CHECKPOINT: &str = "checkpoint.bin";
-/// Version 2: the capsule's vertices numbered along z (`Mesh::sorted_along`); version 1 files
-/// hold them in the icosphere's own order, which a resumed run would scramble.
-const MAGIC: &[u8; 8] = b"SQZCKPT2";
-const MAGIC_V1: &[u8; 8] = b"SQZCKPT1";
+/// Version 3: written by the physics of [`crate::PHYSICS_VERSION`] 3 (interpolated walls, wall
+/// repulsion, the stuck rule's state). Version 2 files come from the staircase walls (a config
+/// without `walls` there meant the staircase), version 1 files hold the vertices in the
+/// icosphere's own order: neither can be resumed.
+const MAGIC: &[u8; 8] = b"SQZCKPT3";
+const MAGIC_OLD: [&[u8; 8]; 2] = [b"SQZCKPT1", b"SQZCKPT2"];
 
 #[derive(Serialize, Deserialize)]
 struct CheckpointHeader {
@@ -894,11 +898,11 @@ pub fn read_checkpoint_config(dir: &Path) -> Result<RunConfig, SimError> {
 pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), SimError> {
     let path = dir.join(CHECKPOINT);
     let b = std::fs::read(&path).map_err(|e| SimError::io(&path, e))?;
-    if b.len() >= 8 && &b[..8] == MAGIC_V1 {
+    if b.len() >= 8 && MAGIC_OLD.iter().any(|m| &b[..8] == *m) {
         return Err(bad_checkpoint(
             &path,
-            "written by an earlier squeeze, which numbered the capsule's vertices \
-             differently; this one cannot resume it (start the run again)",
+            "written by an earlier squeeze, whose walls or mesh numbering differ; this one \
+             cannot resume it (start the run again)",
         ));
     }
     if b.len() < 24 || &b[..8] != MAGIC {
@@ -1291,6 +1295,7 @@ pub fn run_coupled(
     let vol = sim.capsule.membrane.volume(&sim.capsule.x);
     let summary = CoupledSummary {
         squeeze_version: env!("CARGO_PKG_VERSION"),
+        physics_version: crate::PHYSICS_VERSION,
         kind: "coupled",
         outcome: outcome.name().into(),
         stop_rule,

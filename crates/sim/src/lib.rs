@@ -18,6 +18,13 @@ pub mod vtk_legacy;
 
 use std::path::{Path, PathBuf};
 
+/// The version of the physics: raised whenever a change alters what a run of the same config
+/// computes (walls, coupling, membrane terms, stop rules). Sweeps hash it with each point's
+/// config, so points computed by other physics are never reused, and `summary.json` records it.
+/// 3: interpolated walls by default, the membrane's wall repulsion, the stuck rule on the
+/// front's advance and the outcome `undecided`.
+pub const PHYSICS_VERSION: u32 = 3;
+
 pub use config::{ContainerConfig, RunConfig};
 pub use coupled::{run_coupled, Coupled, CoupledSummary, Start};
 pub use fluid_run::{run_fluid, FluidSummary};

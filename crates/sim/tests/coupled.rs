@@ -99,16 +99,15 @@ fn resume_is_bit_identical_whatever_the_thread_count() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("checksum"), "{e}");
-    // So is one of the first format (another vertex numbering), by name.
-    bytes[..8].copy_from_slice(b"SQZCKPT1");
-    std::fs::write(part.join("checkpoint.bin"), &bytes).unwrap();
-    let e = run_in(&cfg, &part, Start::Resume, 1)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("numbered the capsule's vertices differently"),
-        "{e}"
-    );
+    // So are those of the earlier formats (another vertex numbering, other walls), by name.
+    for magic in [b"SQZCKPT1", b"SQZCKPT2"] {
+        bytes[..8].copy_from_slice(magic);
+        std::fs::write(part.join("checkpoint.bin"), &bytes).unwrap();
+        let e = run_in(&cfg, &part, Start::Resume, 1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("walls or mesh numbering differ"), "{e}");
+    }
     let _ = std::fs::remove_dir_all(&full);
     let _ = std::fs::remove_dir_all(&part);
 }

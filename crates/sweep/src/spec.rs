@@ -278,12 +278,15 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// Hash of a run config, independent of the thread count (results do not depend on it).
+/// Hash of a run config and the physics version ([`squeeze_sim::PHYSICS_VERSION`]: a point
+/// computed by other physics is never reused), independent of the thread count (results do
+/// not depend on it).
 pub fn config_hash(cfg: &RunConfig) -> String {
     let mut c = cfg.clone();
     c.run.threads = 0;
-    let json = serde_json::to_vec(&c).expect("configs serialise");
-    format!("{:016x}", fnv1a(&json))
+    let mut bytes = format!("physics {}\n", squeeze_sim::PHYSICS_VERSION).into_bytes();
+    bytes.extend(serde_json::to_vec(&c).expect("configs serialise"));
+    format!("{:016x}", fnv1a(&bytes))
 }
 
 fn fmt(v: f64) -> String {

@@ -55,6 +55,8 @@ fn toml_values() -> Vec<String> {
         "true",
         "\"x\"",
         "\"finite\"",
+        "\"interpolated\"",
+        "\"staircase\"",
         "[]",
         "[1, 2]",
         "[1, 2, 3, 4]",
@@ -108,6 +110,7 @@ const RUN_KEYS: [(&str, &str); 33] = [
     ("geometry", "neck_length"),
     ("geometry", "neck_entry"),
     ("geometry", "wall_velocity"),
+    ("geometry", "walls"),
     ("fluid", "tau"),
     ("fluid", "collision"),
     ("fluid", "lambda"),
@@ -131,6 +134,8 @@ const RUN_KEYS: [(&str, &str); 33] = [
     ("container", "release_distance"),
     ("container", "kernel"),
     ("container", "external_force"),
+    ("container", "wall_range"),
+    ("container", "wall_stiffness"),
 ];
 
 /// Sets `table.key = value` in a config text (replacing the line, or adding it to the table).

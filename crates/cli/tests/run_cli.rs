@@ -104,6 +104,38 @@ fn coupled_run_ends_with_the_outcome_and_v_min_and_resumes() {
 }
 
 #[test]
+fn walls_that_cannot_be_and_necks_without_fluid_name_the_key() {
+    for (from, to, key, says) in [
+        (
+            "neck_length = 10",
+            "neck_length = 10\nwalls = \"bouzidi\"",
+            "geometry.walls",
+            "unknown variant",
+        ),
+        (
+            "neck_radius = 3.0",
+            "neck_radius = 0.6",
+            "geometry.neck_radius",
+            "no fluid node",
+        ),
+    ] {
+        let cfg = write("walls.toml", &TINY.replace(from, to));
+        let (rc, _, stderr) = run(&["run", &cfg, "--out", tmp("walls").to_str().unwrap()]);
+        assert_eq!(rc, 2, "{key}: {stderr}");
+        assert!(stderr.contains(key) || stderr.contains("walls"), "{key}: {stderr}");
+        assert!(stderr.contains(says), "{key}: {stderr}");
+    }
+    // A periodic box has no walls to interpolate.
+    let cfg = write(
+        "box.toml",
+        "[geometry]\nnx = 8\nny = 6\nnz = 6\nduct = \"periodic\"\nwalls = \"interpolated\"\n",
+    );
+    let (rc, _, stderr) = run(&["run", &cfg, "--out", tmp("box").to_str().unwrap()]);
+    assert_eq!(rc, 2, "{stderr}");
+    assert!(stderr.contains("geometry.walls"), "{stderr}");
+}
+
+#[test]
 fn bad_container_values_exit_2_and_name_the_key() {
     for (from, to, key) in [
         ("radius = 2.0", "radius = 40.0", "container.radius"),

@@ -99,7 +99,7 @@ vtk = false
 plots = false
 "#;
 
-const RUN_KEYS: [(&str, &str); 33] = [
+const RUN_KEYS: [(&str, &str); 36] = [
     ("geometry", "nx"),
     ("geometry", "ny"),
     ("geometry", "nz"),

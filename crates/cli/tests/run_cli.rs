@@ -122,7 +122,10 @@ fn walls_that_cannot_be_and_necks_without_fluid_name_the_key() {
         let cfg = write("walls.toml", &TINY.replace(from, to));
         let (rc, _, stderr) = run(&["run", &cfg, "--out", tmp("walls").to_str().unwrap()]);
         assert_eq!(rc, 2, "{key}: {stderr}");
-        assert!(stderr.contains(key) || stderr.contains("walls"), "{key}: {stderr}");
+        assert!(
+            stderr.contains(key) || stderr.contains("walls"),
+            "{key}: {stderr}"
+        );
         assert!(stderr.contains(says), "{key}: {stderr}");
     }
     // A periodic box has no walls to interpolate.

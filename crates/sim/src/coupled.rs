@@ -68,7 +68,7 @@ pub struct WallRepulsion {
 
 impl WallRepulsion {
     /// Adds the repulsion to the nodal forces; returns the number of nodes within range.
-    fn add(&self, geom: &Geometry, x: &[[f64; 3]], f: &mut [[f64; 3]]) -> usize {
+    pub fn add(&self, geom: &Geometry, x: &[[f64; 3]], f: &mut [[f64; 3]]) -> usize {
         if self.range <= 0.0 || geom.walls == Walls::Staircase {
             return 0;
         }

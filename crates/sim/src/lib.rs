@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 pub const PHYSICS_VERSION: u32 = 3;
 
 pub use config::{ContainerConfig, RunConfig};
-pub use coupled::{run_coupled, Coupled, CoupledSummary, Start};
+pub use coupled::{run_coupled, Coupled, CoupledSummary, Start, WallRepulsion};
 pub use fluid_run::{run_fluid, FluidSummary};
 use squeeze_lattice::ConfigError;
 

@@ -230,3 +230,38 @@ fn keeping_the_pool_awake_returns_the_value_and_the_panic() {
         assert_eq!(pool.install(|| with_pool_awake(sum)), 49_995_000);
     }
 }
+
+/// The wall repulsion: `k (range - distance)` along the normal into the fluid within range,
+/// nothing beyond it or with the staircase; in the neck's bore it points to the axis.
+#[test]
+fn wall_repulsion_pushes_off_the_true_surface_within_its_range() {
+    use squeeze_lattice::{GeometryConfig, Walls};
+    use squeeze_sim::WallRepulsion;
+    let rep = WallRepulsion {
+        range: 1.0,
+        stiffness: 0.1,
+    };
+    let mut cfg = GeometryConfig::constriction(60, 24, 24, 5.5, 20);
+    let geom = cfg.resolve().unwrap();
+    let (yc, zc) = geom.axis();
+    // 0.4 from the duct wall at y = -1/2; 1.2 from it; in the bore 0.3 from r = 5.5 (off axis
+    // in z); far from every wall.
+    let x = [
+        [5.0, -0.1, zc],
+        [5.0, 0.7, zc],
+        [30.0, yc, zc + 5.2],
+        [5.0, yc, zc],
+    ];
+    let mut f = vec![[0.0; 3]; 4];
+    assert_eq!(rep.add(&geom, &x, &mut f), 2);
+    let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-12);
+    assert!(close(f[0], [0.0, 0.1 * 0.6, 0.0]), "{:?}", f[0]);
+    assert!(close(f[1], [0.0; 3]), "{:?}", f[1]);
+    assert!(close(f[2], [0.0, 0.0, -0.1 * 0.7]), "{:?}", f[2]);
+    assert!(close(f[3], [0.0; 3]));
+    cfg.walls = Some(Walls::Staircase);
+    let stair = cfg.resolve().unwrap();
+    let mut f = vec![[0.0; 3]; 4];
+    assert_eq!(rep.add(&stair, &x, &mut f), 0);
+    assert!(f.iter().all(|v| *v == [0.0; 3]));
+}

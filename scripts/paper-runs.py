@@ -54,7 +54,12 @@ for name in sorted(os.listdir(runs)):
                 r0,
                 d / r0,
                 f,
-                s["outcome"],
+                s["outcome"]
+                + (
+                    " (held: stuck_time = %g)" % c["run"]["stuck_time"]
+                    if name.endswith("_held")
+                    else ""
+                ),
                 fmt(s["v_free"]),
                 fmt(s["v_min"]),
                 fmt(s["passage_time"], "%d"),

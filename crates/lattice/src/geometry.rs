@@ -346,40 +346,10 @@ impl Geometry {
     /// a node), is solid. x always wraps; y and z wrap only where periodic, and outside the domain
     /// are solid otherwise.
     pub fn is_solid(&self, i: i64, j: i64, k: i64) -> bool {
-        let (py, pz) = self.periodic_yz();
-        let (ny, nz) = (self.ny as i64, self.nz as i64);
-        let j = if py { j.rem_euclid(ny) } else { j };
-        let k = if pz { k.rem_euclid(nz) } else { k };
-        if j < 0 || j >= ny || k < 0 || k >= nz {
-            return true;
-        }
-        let i = i.rem_euclid(self.nx as i64);
-        let (yc, zc) = self.axis();
-        let dy = j as f64 - yc;
-        let dz = k as f64 - zc;
-        let half = self.width / 2.0;
-        let outer = match self.duct {
-            Duct::Square => dy.abs() >= half || dz.abs() >= half,
-            Duct::Circular => dy * dy + dz * dz >= half * half,
-            Duct::Slit => dz.abs() >= half,
-            Duct::Periodic => false,
-        };
-        if outer {
-            return true;
-        }
-        let r2 = dy * dy + dz * dz;
-        match self.neck {
-            Neck::None => false,
-            Neck::Infinite { radius } => r2 >= radius * radius,
-            Neck::Finite {
-                radius,
-                length,
-                entry,
-            } => {
-                let i = i as usize;
-                i >= entry && i < entry + length && r2 >= radius * radius
-            }
-        }
+        // The continuous test at the node: the voxels sample the same surfaces (the section
+        // counts are checked in `paper_constriction_solid_fraction` and
+        // `staircase_neck_is_narrower_than_asked`).
+        self.is_solid_at([i as f64, j as f64, k as f64])
     }
 
     /// Velocity of the solid at an (unwrapped) solid point: nonzero only for moving slit walls.
@@ -615,7 +585,7 @@ mod tests {
     }
 
     #[test]
-    fn continuous_solid_test_matches_the_nodes_and_the_wall_fractions() {
+    fn wall_fractions_lie_on_the_true_surface() {
         for duct in [Duct::Square, Duct::Circular] {
             let mut c = GeometryConfig::constriction(30, 24, 24, 5.5, 10);
             c.duct = duct;
@@ -624,8 +594,6 @@ mod tests {
             for k in -1..25i64 {
                 for j in -1..25i64 {
                     for i in -1..31i64 {
-                        let p = [i as f64, j as f64, k as f64];
-                        assert_eq!(g.is_solid(i, j, k), g.is_solid_at(p), "{i} {j} {k}");
                         if g.is_solid(i, j, k) {
                             continue;
                         }

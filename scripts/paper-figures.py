@@ -36,7 +36,13 @@ for name in sorted(os.listdir(runs_dir)):
             "r0": c["container"]["radius"],
             "ratio": s["neck_inscribed_radius"] / c["container"]["radius"],
             "f": c["fluid"]["body_force"][0],
-            "outcome": s["outcome"],
+            # A run made before the volume guard (`run.max_volume_change`, 10 % by default)
+            # whose volume moved by more than that ends `unstable` with the current code.
+            "outcome": (
+                "unstable: volume %+.1f %%" % (100 * s["volume_drift"])
+                if abs(s["max_volume_drift"]) > 0.1
+                else s["outcome"]
+            ),
             "v_min": s["v_min"],
             "t": [int(r["step"]) for r in rows],
             "x": [float(r["x"]) for r in rows],

@@ -1,15 +1,26 @@
-//! Times even and odd AA steps separately on a periodic box (a kernel diagnostic; the benchmark
-//! proper is `squeeze bench lattice`).
+//! Times even and odd AA steps separately (a kernel diagnostic; the benchmark proper is
+//! `squeeze bench lattice`).
 //!
-//! `cargo run --release -p squeeze-lattice --example steps -- [f64|f32] [NXxNYxNZ]`
+//! `cargo run --release -p squeeze-lattice --example steps -- [f64|f32] [NXxNYxNZ] [GEOMETRY]`
+//! with GEOMETRY `periodic` (default), `duct`, `constriction` (the paper's neck, interpolated
+//! walls) or `staircase` (the same neck with halfway bounce-back).
 use squeeze_lattice::bench::bench_lattice;
-use squeeze_lattice::{Duct, GeometryConfig, Lattice, Pattern, Real};
+use squeeze_lattice::{Duct, GeometryConfig, Lattice, Pattern, Real, Walls};
 use std::time::Instant;
 
-fn go<T: Real>(nx: usize, ny: usize, nz: usize) {
-    let geom = GeometryConfig::plain(nx, ny, nz, Duct::Periodic)
-        .resolve()
-        .expect("a valid box");
+fn go<T: Real>(nx: usize, ny: usize, nz: usize, geometry: &str) {
+    let mut cfg = match geometry {
+        "duct" => GeometryConfig::plain(nx, ny, nz, Duct::Square),
+        "constriction" | "staircase" => {
+            let l = ((100.0 * nx as f64 / 208.0).round() as usize).max(1);
+            GeometryConfig::constriction(nx, ny, nz, 5.5 * ny.min(nz) as f64 / 52.0, l)
+        }
+        _ => GeometryConfig::plain(nx, ny, nz, Duct::Periodic),
+    };
+    if geometry == "staircase" {
+        cfg.walls = Some(Walls::Staircase);
+    }
+    let geom = cfg.resolve().expect("a valid geometry");
     let mut lat: Lattice<T> = bench_lattice(&geom, Pattern::Aa);
     lat.run(4);
     let (mut even, mut odd) = (Vec::new(), Vec::new());
@@ -22,13 +33,20 @@ fn go<T: Real>(nx: usize, ny: usize, nz: usize) {
     }
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
-        lat.n_fluid() as f64 / v[v.len() / 2] / 1e6
+        v[v.len() / 2]
     };
     let (e, o) = (median(&mut even), median(&mut odd));
+    let n = lat.n_fluid() as f64;
     println!(
-        "{nx}x{ny}x{nz} {}: even steps {e:.0} MLUPS, odd steps {o:.0} MLUPS (medians of 60), edge nodes {}",
+        "{nx}x{ny}x{nz} {geometry} {}: even steps {:.0} MLUPS ({:.2} ms), odd steps {:.0} MLUPS ({:.2} ms) (medians of 60), fluid nodes {}, edge nodes {}, curved links {}",
         std::any::type_name::<T>(),
-        lat.n_edge()
+        n / e / 1e6,
+        e * 1e3,
+        n / o / 1e6,
+        o * 1e3,
+        lat.n_fluid(),
+        lat.n_edge(),
+        lat.n_curved_links()
     );
 }
 
@@ -42,8 +60,9 @@ fn main() {
         eprintln!("size must be NXxNYxNZ");
         std::process::exit(2);
     };
+    let geometry = args.get(3).map(String::as_str).unwrap_or("periodic");
     match args.get(1).map(String::as_str).unwrap_or("f64") {
-        "f32" => go::<f32>(x, y, z),
-        _ => go::<f64>(x, y, z),
+        "f32" => go::<f32>(x, y, z, geometry),
+        _ => go::<f64>(x, y, z, geometry),
     }
 }

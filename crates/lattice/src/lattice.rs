@@ -479,7 +479,24 @@ pub struct Lattice<T: Real> {
     curved: Vec<CurvedLink>,
     /// What each curved link's weights derive from.
     curved_shape: Vec<LinkShape>,
+    /// Each curved link's mass change in the last step (multireflection's correction).
+    curved_gain: Vec<f64>,
 }
+
+/// The population array, shared by the tasks of the curved-link pass.
+#[derive(Clone, Copy)]
+struct Shared<T>(*mut T);
+impl<T> Shared<T> {
+    /// The pointer (a method, so that closures capture the `Sync` wrapper, not the field).
+    fn ptr(self) -> *mut T {
+        self.0
+    }
+}
+// SAFETY: the tasks that share it write disjoint slots (see `Lattice::interpolate_walls`), and
+// the lattice that owns the array outlives the pass.
+unsafe impl<T> Send for Shared<T> {}
+// SAFETY: as for `Send`.
+unsafe impl<T> Sync for Shared<T> {}
 
 /// Raw pointers shared across threads. Safe because each node's update touches only the slots
 /// that belong to it in the current step (see the module docs).
@@ -687,6 +704,7 @@ impl<T: Real> Lattice<T> {
             inner_mask,
             curved,
             curved_shape,
+            curved_gain: Vec::new(),
         };
         lat.set_relaxation(tau, collision);
         lat.set_body_force(body);
@@ -1073,23 +1091,55 @@ impl<T: Real> Lattice<T> {
     }
 
     /// Interpolated bounce-back on the curved wall links (see [`CurvedLink`]), once the sweep
-    /// has put the halfway values in place. Multireflection then takes the mass the links
-    /// gained or lost in this step back out of them in equal shares, so the step conserves mass
-    /// to round-off (the share is zero where the scheme is exact: a steady state conserves mass).
+    /// has put the halfway values in place, in parallel chunks: each link writes its own slot
+    /// and reads only slots no link writes, so the order of the links changes no value.
+    /// Multireflection then takes the mass the links gained or lost in this step back out of
+    /// them in equal shares, so the step conserves mass to round-off (the share is zero where
+    /// the scheme is exact: a steady state conserves mass); the gains are summed in link order,
+    /// so the result does not depend on the number of threads.
     fn interpolate_walls(&mut self, after: usize) {
-        let f = &mut self.f[..];
-        // The mass the links add (halfway bounce-back would add none).
-        let mut gain = 0.0;
-        for l in &self.curved {
-            let [a1, a2, b0, b1] = l.other[after].map(|s| f[s as usize].to_f64());
-            let a0 = f[l.back as usize].to_f64();
-            let w = &l.w;
-            let v = T::from_f64(w[0] * a0 + w[1] * a1 + w[2] * a2 + w[3] * b0 + w[4] * b1 + l.add);
-            gain += v.to_f64() - a0;
-            f[l.back as usize] = v;
+        /// Links per task: enough to amortise scheduling, few enough to share out.
+        const CHUNK: usize = 2048;
+        let f = Shared(self.f.as_mut_ptr());
+        let multi = self.geom.walls == Walls::Multireflection;
+        let link = |l: &CurvedLink| -> f64 {
+            let f = f.ptr();
+            // SAFETY: every slot index of a link is inside the population array (built from
+            // the lattice's own nodes); a link writes only its `back` slot, which no other link
+            // reads or writes (see `CurvedLink`), so concurrent links touch disjoint memory.
+            unsafe {
+                let [a1, a2, b0, b1] = l.other[after].map(|s| (*f.add(s as usize)).to_f64());
+                let p = f.add(l.back as usize);
+                let a0 = (*p).to_f64();
+                let w = &l.w;
+                let v =
+                    T::from_f64(w[0] * a0 + w[1] * a1 + w[2] * a2 + w[3] * b0 + w[4] * b1 + l.add);
+                *p = v;
+                v.to_f64() - a0
+            }
+        };
+        if !multi {
+            self.curved.par_chunks(CHUNK).for_each(|c| {
+                for l in c {
+                    link(l);
+                }
+            });
+            return;
         }
-        if self.geom.walls == Walls::Multireflection && gain != 0.0 {
+        // The mass the links add (halfway bounce-back would add none).
+        self.curved_gain.resize(self.curved.len(), 0.0);
+        self.curved
+            .par_chunks(CHUNK)
+            .zip(self.curved_gain.par_chunks_mut(CHUNK))
+            .for_each(|(c, g)| {
+                for (l, g) in c.iter().zip(g) {
+                    *g = link(l);
+                }
+            });
+        let gain: f64 = self.curved_gain.iter().sum();
+        if gain != 0.0 {
             let d = gain / self.curved.len() as f64;
+            let f = &mut self.f[..];
             for l in &self.curved {
                 let p = &mut f[l.back as usize];
                 *p = T::from_f64(p.to_f64() - d);

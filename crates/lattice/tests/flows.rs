@@ -339,6 +339,37 @@ fn results_do_not_depend_on_thread_count() {
 }
 
 #[test]
+fn curved_walls_do_not_depend_on_thread_count() {
+    // The curved-link pass runs in parallel chunks (and multireflection sums its mass
+    // correction in link order): a neck with several chunks of links gives the same
+    // populations on one thread and on two, for both parities and every interpolated scheme.
+    for walls in [Walls::Linear, Walls::Quadratic, Walls::Multireflection] {
+        let run = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut cfg = GeometryConfig::constriction(64, 24, 24, 5.5, 40);
+                cfg.neck = NeckKind::Finite;
+                cfg.walls = Some(walls);
+                let geom = cfg.resolve().unwrap();
+                let mut lat: Lattice<f64> =
+                    Lattice::new(&geom, 0.8, TRT, [2e-5, 0.0, 0.0], Pattern::Aa);
+                assert!(
+                    lat.n_curved_links() > 3 * 2048,
+                    "{} links",
+                    lat.n_curved_links()
+                );
+                lat.run(21);
+                lat.raw().to_vec()
+            })
+        };
+        assert!(run(1) == run(2), "{walls:?}: one thread and two differ");
+    }
+}
+
+#[test]
 fn sparse_force_field_is_cleared_and_local() {
     // A point force in one row acts, and after clearing the run continues as if it never had
     // (the flow it drove decays, nothing is left in the field).

@@ -8,6 +8,15 @@
 //!   barrier heights and the steepest rise;
 //! - [`dynamics`]: inertial and overdamped motion under a constant driving force, pass/stuck,
 //!   `v_min`, passage time, critical force and critical `d/R0` by root search, phase boundaries;
+//! - [`params`]: the models' inputs ([`params::ModelParams`]) and their allowed ranges;
+//! - [`energy`], [`barrier`], [`phase`], [`spine`], [`vmin`]: the tables and curves built from
+//!   them: the energy along a passage and its landmarks, barriers over neck radii and lengths,
+//!   pass/stuck phase boundaries, the critical force of a dendritic spine's endosome, `v_min`
+//!   against a parameter;
+//! - [`trajectory`], [`critical`]: the summaries of an integrated passage and of a critical
+//!   force or d/R0;
+//! - [`quantity`], [`grid`]: numbers with SI units and prefixes (`1um`, `2pN`) and
+//!   `from:to:n` grids, as written on a command line;
 //! - [`units`]: lattice <-> SI conversion for the coupled simulation.
 //!
 //! No dependency on the lattice or membrane crates. Derivations: `docs/theory.md`.
@@ -27,14 +36,25 @@
 //! assert!(c.force > 0.0 && c.max_slope > 0.0);
 //! ```
 
+pub mod barrier;
+pub mod critical;
 pub mod dual;
 pub mod dynamics;
+pub mod energy;
 pub mod geometry;
+pub mod grid;
+pub mod params;
 pub mod passage;
+pub mod phase;
+pub mod quantity;
 pub mod roots;
+pub mod spine;
+pub mod trajectory;
 pub mod units;
+pub mod vmin;
 
 pub use dynamics::{Drive, Dynamics, Outcome, Trajectory};
+pub use params::{ModelKind, ModelParams};
 pub use passage::{Convention, Material, NeckGeometry, Passage, Stage, State};
 pub use units::Units;
 
@@ -47,6 +67,38 @@ pub enum TheoryError {
         value: f64,
         allowed: String,
     },
+    /// A grid of values (`from:to:n`) outside the allowed range.
+    #[error("invalid {field} = {grid}: {requirement}")]
+    InvalidGrid {
+        field: &'static str,
+        grid: grid::Grid,
+        requirement: String,
+    },
+    /// A count outside its range.
+    #[error("invalid {field} = {value}: must be {allowed}")]
+    InvalidCount {
+        field: &'static str,
+        value: usize,
+        allowed: String,
+    },
+    /// Two values that must hold together, e.g. the smallest and the largest of a range.
+    #[error(
+        "invalid {}/{} = {:e}/{:e}: need {requirement}",
+        fields[0],
+        fields[1],
+        values.0,
+        values.1
+    )]
+    InvalidPair {
+        fields: [&'static str; 2],
+        values: (f64, f64),
+        requirement: String,
+    },
+    /// A result that is not finite: the inputs lie where the model's arithmetic fails.
+    #[error(
+        "the result is not finite ({name} = {value}): the model's arithmetic fails for these inputs"
+    )]
+    NotFinite { name: &'static str, value: f64 },
     #[error("{0}")]
     Failed(String),
 }

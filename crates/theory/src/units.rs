@@ -20,8 +20,19 @@
 //!
 //! A lattice value times the factor is the SI value: `f_SI = units.force_to_si(f_lat)`.
 
+use crate::params::in_range;
 use crate::{positive, Result, TheoryError};
 use serde::Serialize;
+
+/// Kinematic viscosity (m^2/s) allowed by [`Units::from_fluid_checked`]: smallest and largest.
+pub const NU_RANGE: (f64, f64) = (1e-12, 1e3);
+/// Speed of sound (m/s) allowed by [`Units::from_fluid_checked`]: smallest and largest.
+pub const CS_RANGE: (f64, f64) = (1e-6, 1e8);
+/// Density (kg/m^3) allowed by [`Units::from_fluid_checked`]: smallest and largest.
+pub const RHO_RANGE: (f64, f64) = (1e-6, 1e6);
+/// Largest relaxation time allowed by [`Units::from_fluid_checked`] (the smallest is 1/2,
+/// excluded), as for `fluid.tau` of a run config.
+pub const TAU_MAX: f64 = 20.0;
 
 /// Conversion between lattice and SI units for one fluid and relaxation time.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -69,6 +80,49 @@ impl Units {
             dx,
             dt,
         })
+    }
+    /// [`Units::from_fluid`] with each input in its range first: [`NU_RANGE`], [`CS_RANGE`],
+    /// [`RHO_RANGE`] and `tau` in (1/2, [`TAU_MAX`]], checked in that order.
+    ///
+    /// ```
+    /// use squeeze_theory::Units;
+    ///
+    /// let water = Units::from_fluid_checked(1e-6, 27.8, 1000.0, 1.0).unwrap();
+    /// assert!((water.dx - 1.246e-7).abs() < 1e-10);
+    /// assert!(Units::from_fluid_checked(1e-6, 27.8, 1000.0, 21.0).is_err());
+    /// ```
+    pub fn from_fluid_checked(nu_si: f64, cs_si: f64, rho_si: f64, tau: f64) -> Result<Self> {
+        in_range("nu", nu_si, NU_RANGE.0, NU_RANGE.1, "m^2/s")?;
+        in_range("cs", cs_si, CS_RANGE.0, CS_RANGE.1, "m/s")?;
+        in_range("rho", rho_si, RHO_RANGE.0, RHO_RANGE.1, "kg/m^3")?;
+        if !(tau.is_finite() && tau > 0.5 && tau <= TAU_MAX) {
+            return Err(TheoryError::Invalid {
+                field: "tau",
+                value: tau,
+                allowed: format!("in (0.5, {TAU_MAX}] (as fluid.tau of a run config)"),
+            });
+        }
+        Self::from_fluid(nu_si, cs_si, rho_si, tau)
+    }
+    /// The fluid and the SI value of one lattice unit of each quantity.
+    pub fn report(&self) -> UnitsReport {
+        UnitsReport {
+            nu_si: self.nu_si,
+            cs_si: self.cs_si,
+            rho_si: self.rho_si,
+            tau: self.tau,
+            nu_lattice: self.nu_lattice(),
+            dx_m: self.dx,
+            dt_s: self.dt,
+            velocity_m_per_s: self.velocity(),
+            mass_kg: self.mass(),
+            force_n: self.force(),
+            force_density_n_per_m3: self.force_density(),
+            pressure_pa: self.pressure(),
+            surface_modulus_n_per_m: self.surface_modulus(),
+            bending_modulus_j: self.bending_modulus(),
+            energy_j: self.energy(),
+        }
     }
     /// Units from an explicit spacing and time step (m, s) and density.
     pub fn from_spacing(dx: f64, dt: f64, rho_si: f64, tau: f64) -> Result<Self> {
@@ -190,6 +244,41 @@ impl Units {
     }
 }
 
+/// The fluid and the SI value of one lattice unit of each quantity ([`Units::report`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct UnitsReport {
+    /// Kinematic viscosity (m^2/s).
+    pub nu_si: f64,
+    /// Speed of sound (m/s).
+    pub cs_si: f64,
+    /// Density (kg/m^3).
+    pub rho_si: f64,
+    /// Relaxation time (lattice units).
+    pub tau: f64,
+    /// Lattice kinematic viscosity.
+    pub nu_lattice: f64,
+    /// Lattice spacing (m).
+    pub dx_m: f64,
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Velocity (m/s).
+    pub velocity_m_per_s: f64,
+    /// Mass (kg).
+    pub mass_kg: f64,
+    /// Force (N).
+    pub force_n: f64,
+    /// Force density (N/m^3).
+    pub force_density_n_per_m3: f64,
+    /// Pressure (Pa).
+    pub pressure_pa: f64,
+    /// Surface modulus (N/m).
+    pub surface_modulus_n_per_m: f64,
+    /// Bending modulus (J).
+    pub bending_modulus_j: f64,
+    /// Energy (J).
+    pub energy_j: f64,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,6 +316,36 @@ mod tests {
         }
         let w = Units::from_spacing(u.dx, u.dt, 1050.0, 0.8).unwrap();
         assert!((w.nu_si - 1.3e-6).abs() < 1e-18 && (w.cs_si - 15.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn checked_ranges_and_report() {
+        let u = Units::from_fluid_checked(1e-6, 27.8, 1000.0, 1.0).unwrap();
+        assert_eq!(u, Units::from_fluid(1e-6, 27.8, 1000.0, 1.0).unwrap());
+        let r = u.report();
+        assert_eq!((r.dx_m, r.dt_s, r.tau), (u.dx, u.dt, 1.0));
+        assert_eq!(r.force_n, u.force());
+        assert_eq!(r.energy_j, r.bending_modulus_j);
+        assert!((r.nu_lattice - 1.0 / 6.0).abs() < 1e-16);
+        for (nu, cs, rho, tau, field) in [
+            (1e-13, 27.8, 1000.0, 1.0, "nu"),
+            (1e-6, 1e9, 1000.0, 1.0, "cs"),
+            (1e-6, 27.8, 1e7, 1.0, "rho"),
+            (1e-6, 27.8, 1000.0, 0.5, "tau"),
+            (1e-6, 27.8, 1000.0, 20.5, "tau"),
+        ] {
+            match Units::from_fluid_checked(nu, cs, rho, tau) {
+                Err(TheoryError::Invalid { field: f, .. }) => assert_eq!(f, field),
+                other => panic!("{other:?}"),
+            }
+        }
+        assert_eq!(
+            Units::from_fluid_checked(1e-6, 27.8, 1000.0, 1e300)
+                .unwrap_err()
+                .to_string(),
+            "invalid tau = 1e300: must be in (0.5, 20] (as fluid.tau of a run config)"
+        );
+        assert!(Units::from_fluid_checked(1e-6, 27.8, 1000.0, 20.0).is_ok());
     }
 
     #[test]

@@ -21,6 +21,8 @@ mod outdir;
 mod run_cmd;
 mod sweep_cmd;
 mod theory_cmd;
+mod theory_output;
+mod units_cmd;
 
 #[derive(Parser)]
 #[command(
@@ -48,7 +50,7 @@ enum Command {
     /// The limiting models: energy, barrier, trajectory, critical, phase, spine, figures.
     Theory(theory_cmd::TheoryArgs),
     /// Lattice-to-SI unit conversion.
-    Units(theory_cmd::UnitsArgs),
+    Units(units_cmd::UnitsArgs),
 }
 
 /// The font every plot uses, bundled so that no system font library is needed (DejaVu Sans 2.37,
@@ -80,7 +82,7 @@ fn main() {
         Command::Mesh(a) => membrane_cmd::mesh(a),
         Command::Energy(a) => membrane_cmd::energy(a),
         Command::Theory(a) => theory_cmd::run(a),
-        Command::Units(a) => theory_cmd::units(a),
+        Command::Units(a) => units_cmd::units(a),
     };
     if let Err(e) = result {
         use std::io::Write as _;

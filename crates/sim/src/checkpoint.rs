@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use squeeze_lattice::{Fluid, Precision};
+use squeeze_lattice::{Fluid, Lattice, Precision, Real};
 use squeeze_limits::hash::fnv1a;
 
 use crate::config::RunConfig;
@@ -57,14 +57,8 @@ pub(crate) fn write_checkpoint(
         b.extend_from_slice(&v.to_le_bytes());
     }
     match &sim.fluid {
-        Fluid::F64(l) => l
-            .raw()
-            .iter()
-            .for_each(|v| b.extend_from_slice(&v.to_le_bytes())),
-        Fluid::F32(l) => l
-            .raw()
-            .iter()
-            .for_each(|v| b.extend_from_slice(&v.to_le_bytes())),
+        Fluid::F64(l) => l.raw().iter().for_each(|v| v.write_le(&mut b)),
+        Fluid::F32(l) => l.raw().iter().for_each(|v| v.write_le(&mut b)),
     }
     let h = fnv1a(&b);
     b.extend_from_slice(&h.to_le_bytes());
@@ -131,9 +125,9 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), Sim
     let mut sim = Coupled::new(&geom, &cfg.fluid, container)?;
     let nv = header.vertices;
     let mut pos = 16 + hlen;
-    let width: usize = match header.precision {
-        Precision::F64 => 8,
-        Precision::F32 => 4,
+    let width = match header.precision {
+        Precision::F64 => f64::BYTES,
+        Precision::F32 => f32::BYTES,
     };
     let expected = nv
         .checked_mul(48)
@@ -155,32 +149,26 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), Sim
     }
     let data = &body[pos..];
     match &mut sim.fluid {
-        Fluid::F64(l) => {
-            let v: Vec<f64> = data
-                .chunks_exact(8)
-                .map(|c| f64::from_le_bytes(c.try_into().expect("8")))
-                .collect();
-            if v.len() != l.raw().len() {
-                return Err(bad_checkpoint(
-                    &path,
-                    "population count (written with another lattice layout, e.g. by another squeeze version)",
-                ));
-            }
-            l.restore(&v, header.time);
-        }
-        Fluid::F32(l) => {
-            let v: Vec<f32> = data
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes(c.try_into().expect("4")))
-                .collect();
-            if v.len() != l.raw().len() {
-                return Err(bad_checkpoint(
-                    &path,
-                    "population count (written with another lattice layout, e.g. by another squeeze version)",
-                ));
-            }
-            l.restore(&v, header.time);
-        }
+        Fluid::F64(l) => restore_populations(l, data, header.time, &path)?,
+        Fluid::F32(l) => restore_populations(l, data, header.time, &path)?,
     }
     Ok((cfg, sim, header.state))
+}
+
+/// Restores the populations of `l` from their little-endian bytes `data` and the time.
+fn restore_populations<T: Real>(
+    l: &mut Lattice<T>,
+    data: &[u8],
+    time: u64,
+    path: &Path,
+) -> Result<(), SimError> {
+    let v: Vec<T> = data.chunks_exact(T::BYTES).map(T::read_le).collect();
+    if v.len() != l.raw().len() {
+        return Err(bad_checkpoint(
+            path,
+            "population count (written with another lattice layout, e.g. by another squeeze version)",
+        ));
+    }
+    l.restore(&v, time);
+    Ok(())
 }

@@ -165,6 +165,35 @@ fn resume_is_bit_identical_whatever_the_thread_count() {
 }
 
 #[test]
+fn an_f32_run_resumes_bit_identical() {
+    let text = SMALL
+        .replace(
+            "body_force = [2e-4, 0, 0]",
+            "body_force = [2e-4, 0, 0]\nprecision = \"f32\"",
+        )
+        .replace("max_steps = 400", "max_steps = 300");
+    let cfg = RunConfig::from_toml(&text).unwrap();
+    let full = tmp("f32-full");
+    let s = run_in(&cfg, &full, Start::Fresh, 2).unwrap();
+    let (_, sim, _) = read_checkpoint(&full).unwrap();
+    assert_eq!(sim.time(), 200);
+    assert_eq!(sim.fluid.precision(), squeeze_lattice::Precision::F32);
+    let part = tmp("f32-part");
+    std::fs::create_dir_all(&part).unwrap();
+    std::fs::copy(full.join("checkpoint.bin"), part.join("checkpoint.bin")).unwrap();
+    let r = run_in(&cfg, &part, Start::Resume, 1).unwrap();
+    assert_eq!((r.resumed_from, r.steps), (Some(200), 300));
+    assert!(
+        std::fs::read(full.join("timeseries.csv")).unwrap()
+            == std::fs::read(part.join("timeseries.csv")).unwrap(),
+        "timeseries differ"
+    );
+    assert_eq!(s.final_com, r.final_com);
+    let _ = std::fs::remove_dir_all(&full);
+    let _ = std::fs::remove_dir_all(&part);
+}
+
+#[test]
 fn too_strong_a_force_ends_unstable_and_keeps_the_output() {
     let text = SMALL
         .replace("body_force = [2e-4, 0, 0]", "body_force = [9e-3, 0, 0]")

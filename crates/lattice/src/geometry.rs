@@ -412,18 +412,32 @@ impl Geometry {
             return true;
         }
         let r2 = dy * dy + dz * dz;
+        let Some((radius, span)) = self.neck_section() else {
+            return false;
+        };
+        let x = self.fold_x(p[0]);
+        span.is_none_or(|(a, b)| x >= a && x < b) && r2 >= radius * radius
+    }
+
+    /// The axial position `x` folded into the periodic domain, `[-1/2, nx - 1/2)`.
+    fn fold_x(&self, x: f64) -> f64 {
+        (x + 0.5).rem_euclid(self.nx as f64) - 0.5
+    }
+
+    /// The neck's radius and, for a finite neck, its span `[a, b)` along the axis (its end faces
+    /// lie halfway between nodes); `None` without a neck.
+    fn neck_section(&self) -> Option<(f64, Option<(f64, f64)>)> {
         match self.neck {
-            Neck::None => false,
-            Neck::Infinite { radius } => r2 >= radius * radius,
+            Neck::None => None,
+            Neck::Infinite { radius } => Some((radius, None)),
             Neck::Finite {
                 radius,
                 length,
                 entry,
-            } => {
-                let x = (p[0] + 0.5).rem_euclid(self.nx as f64) - 0.5;
-                let (a, b) = (entry as f64 - 0.5, (entry + length) as f64 - 0.5);
-                x >= a && x < b && r2 >= radius * radius
-            }
+            } => Some((
+                radius,
+                Some((entry as f64 - 0.5, (entry + length) as f64 - 0.5)),
+            )),
         }
     }
 
@@ -472,19 +486,11 @@ impl Geometry {
         if self.duct == Duct::Circular && (r - self.width / 2.0).abs() < EPS {
             return true;
         }
-        match self.neck {
-            Neck::None => false,
-            Neck::Infinite { radius } => (r - radius).abs() < EPS,
-            Neck::Finite {
-                radius,
-                length,
-                entry,
-            } => {
-                let x = (p[0] + 0.5).rem_euclid(self.nx as f64) - 0.5;
-                let (a, b) = (entry as f64 - 0.5, (entry + length) as f64 - 0.5);
-                (r - radius).abs() < EPS && x > a + EPS && x < b - EPS
-            }
-        }
+        let Some((radius, span)) = self.neck_section() else {
+            return false;
+        };
+        let x = self.fold_x(p[0]);
+        (r - radius).abs() < EPS && span.is_none_or(|(a, b)| x > a + EPS && x < b - EPS)
     }
 
     /// Signed distance from a point to the true wall surface (positive in the fluid) and its

@@ -127,21 +127,9 @@ pub fn write_fluid_snapshot(fluid: &Fluid, path: &Path) -> std::io::Result<()> {
         path,
         fluid.dims(),
         &[
-            Array {
-                name: "velocity",
-                components: 3,
-                data: Data::F64(&vel),
-            },
-            Array {
-                name: "density",
-                components: 1,
-                data: Data::F64(&rho),
-            },
-            Array {
-                name: "solid",
-                components: 1,
-                data: Data::U8(&solid),
-            },
+            Array::new("velocity", 3, Data::F64(&vel)),
+            Array::new("density", 1, Data::F64(&rho)),
+            Array::new("solid", 1, Data::U8(&solid)),
         ],
     )
 }
@@ -207,28 +195,12 @@ impl Coupled {
             &pts,
             cap.membrane.faces(),
             &[
-                Array {
-                    name: "velocity",
-                    components: 3,
-                    data: Data::F64(&vel),
-                },
-                Array {
-                    name: "force",
-                    components: 3,
-                    data: Data::F64(&force),
-                },
+                Array::new("velocity", 3, Data::F64(&vel)),
+                Array::new("force", 3, Data::F64(&force)),
             ],
             &[
-                Array {
-                    name: "I1",
-                    components: 1,
-                    data: Data::F64(&i1),
-                },
-                Array {
-                    name: "I2",
-                    components: 1,
-                    data: Data::F64(&i2),
-                },
+                Array::new("I1", 1, Data::F64(&i1)),
+                Array::new("I2", 1, Data::F64(&i2)),
             ],
         )
     }

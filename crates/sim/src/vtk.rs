@@ -43,6 +43,17 @@ pub struct Array<'a> {
     pub data: Data<'a>,
 }
 
+impl<'a> Array<'a> {
+    /// The array `name` of `data`, `components` values per point (or cell).
+    pub fn new(name: &'a str, components: usize, data: Data<'a>) -> Self {
+        Array {
+            name,
+            components,
+            data,
+        }
+    }
+}
+
 const B64: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
 /// Standard base64 with padding.
@@ -120,33 +131,12 @@ pub fn write_vtp(
     );
     s.push_str("<Points>\n");
     let flat: Vec<f64> = points.iter().flatten().copied().collect();
-    data_array(
-        &mut s,
-        &Array {
-            name: "Points",
-            components: 3,
-            data: Data::F64(&flat),
-        },
-    );
+    data_array(&mut s, &Array::new("Points", 3, Data::F64(&flat)));
     s.push_str("</Points>\n<Polys>\n");
     let conn: Vec<i64> = triangles.iter().flatten().map(|&v| v as i64).collect();
     let offs: Vec<i64> = (1..=triangles.len() as i64).map(|k| 3 * k).collect();
-    data_array(
-        &mut s,
-        &Array {
-            name: "connectivity",
-            components: 1,
-            data: Data::I64(&conn),
-        },
-    );
-    data_array(
-        &mut s,
-        &Array {
-            name: "offsets",
-            components: 1,
-            data: Data::I64(&offs),
-        },
-    );
+    data_array(&mut s, &Array::new("connectivity", 1, Data::I64(&conn)));
+    data_array(&mut s, &Array::new("offsets", 1, Data::I64(&offs)));
     s.push_str("</Polys>\n<PointData>\n");
     for a in point_arrays {
         data_array(&mut s, a);

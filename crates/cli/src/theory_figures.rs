@@ -14,7 +14,7 @@ use squeeze_theory::phase::{force_boundary, modulus_boundary};
 use squeeze_theory::spine::{spine_table, Spine};
 use squeeze_theory::vmin::vmin_curve;
 use squeeze_theory::{fmt_num, Dynamics, Material, ModelKind, ModelParams, NeckGeometry, Passage};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(Args)]
@@ -189,27 +189,13 @@ pub fn figures_cmd(a: FiguresArgs) -> Result<()> {
         )
         .map_err(flag_error)?;
         let f = format!("vmin_ratio_{model}");
-        write_pairs_csv(
-            &out.join(format!("{f}.csv")),
-            "d_over_R0,v_min_m_per_s",
-            &c1,
-        )?;
-        line_plot(
-            &out.join(format!("{f}.png")),
-            &format!(
-                "{model}: v_min at F_m = {:.0} pN, modulus {:e}, L = {}",
-                f_r * 1e12,
-                mat_r.modulus(),
-                fmt_len(l)
-            ),
-            "d/R0",
-            "v_min (um/s)",
-            &[Series {
-                name: "v_min".into(),
-                points: c1.iter().map(|&(x, y)| (x, y * 1e6)).collect(),
-            }],
-            false,
-        )?;
+        let title = format!(
+            "{model}: v_min at F_m = {:.0} pN, modulus {:e}, L = {}",
+            f_r * 1e12,
+            mat_r.modulus(),
+            fmt_len(l)
+        );
+        vmin_figure(out, &f, "d_over_R0,v_min_m_per_s", &title, "d/R0", &c1, 1.0)?;
         files.push(f);
         let fs = linspace(0.5e-12, fmax, 40);
         let c2 = vmin_curve(
@@ -219,21 +205,19 @@ pub fn figures_cmd(a: FiguresArgs) -> Result<()> {
         )
         .map_err(flag_error)?;
         let f = format!("vmin_force_{model}");
-        write_pairs_csv(&out.join(format!("{f}.csv")), "force_N,v_min_m_per_s", &c2)?;
-        line_plot(
-            &out.join(format!("{f}.png")),
-            &format!(
-                "{model}: v_min at d/R0 = {ratio_f}, modulus {:e}, L = {}",
-                mat_f.modulus(),
-                fmt_len(l)
-            ),
+        let title = format!(
+            "{model}: v_min at d/R0 = {ratio_f}, modulus {:e}, L = {}",
+            mat_f.modulus(),
+            fmt_len(l)
+        );
+        vmin_figure(
+            out,
+            &f,
+            "force_N,v_min_m_per_s",
+            &title,
             "F_m (pN)",
-            "v_min (um/s)",
-            &[Series {
-                name: "v_min".into(),
-                points: c2.iter().map(|&(x, y)| (x * 1e12, y * 1e6)).collect(),
-            }],
-            false,
+            &c2,
+            1e12,
         )?;
         files.push(f);
     }
@@ -350,6 +334,33 @@ pub fn figures_cmd(a: FiguresArgs) -> Result<()> {
         say!("  {f}.png  {f}.csv");
     }
     Ok(())
+}
+
+/// A v_min figure: `{file}.csv` of the curve `c` under `header`, and `{file}.png` of v_min
+/// (um/s) against x times `x_scale`.
+fn vmin_figure(
+    out: &Path,
+    file: &str,
+    header: &str,
+    title: &str,
+    x_label: &str,
+    c: &[(f64, f64)],
+    x_scale: f64,
+) -> Result<()> {
+    write_pairs_csv(&out.join(format!("{file}.csv")), header, c)?;
+    let points = c.iter().map(|&(x, y)| (x * x_scale, y * 1e6)).collect();
+    let series = [Series {
+        name: "v_min".into(),
+        points,
+    }];
+    line_plot(
+        &out.join(format!("{file}.png")),
+        title,
+        x_label,
+        "v_min (um/s)",
+        &series,
+        false,
+    )
 }
 
 /// The model of the figures: R0 = 1 um, neck length `l`, kappa_A = `kappa_a`, kappa_B =

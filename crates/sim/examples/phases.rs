@@ -22,7 +22,7 @@ fn main() {
             .unwrap_or(500);
         let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
         let geom = geom.resolve().unwrap();
-        let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
+        let mut sim = squeeze_sim::Coupled::<f64>::new(&geom, &fluid, &c).unwrap();
         // As in a run's steps between samples.
         sim.fluid.set_consume_field(true);
         let s = Instant::now();
@@ -39,7 +39,7 @@ fn main() {
     let cold = mode == "cold";
     let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
     let geom = geom.resolve().unwrap();
-    let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
+    let mut sim = squeeze_sim::Coupled::<f64>::new(&geom, &fluid, &c).unwrap();
     for _ in 0..3 {
         sim.step().unwrap();
     }
@@ -101,7 +101,7 @@ fn fluid_inside() {
     use squeeze_lattice::Fluid;
     let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
     let geom = geom.resolve().unwrap();
-    let mut sim = squeeze_sim::Coupled::new(&geom, &fluid, &c).unwrap();
+    let mut sim = squeeze_sim::Coupled::<f64>::new(&geom, &fluid, &c).unwrap();
     let mut bare = Fluid::from_config(&geom, &fluid).unwrap();
     for _ in 0..4 {
         sim.step().unwrap();

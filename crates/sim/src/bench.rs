@@ -3,7 +3,9 @@
 use std::time::Instant;
 
 use serde::Serialize;
-use squeeze_lattice::{Fluid, FluidConfig, ForcedSpan, GeometryConfig};
+use squeeze_lattice::{
+    FluidConfig, ForcedSpan, Geometry, GeometryConfig, Lattice, Precision, Real,
+};
 
 use crate::config::ContainerConfig;
 use crate::coupled::{Coupled, PhaseTimes};
@@ -190,11 +192,28 @@ pub fn coupled_overhead(
     repeats: usize,
 ) -> Result<Overhead, SimError> {
     let geom = geometry.resolve()?;
+    // The precision's one dispatch: the benchmark itself is generic over it.
+    match fluid.precision {
+        Precision::F64 => overhead_on::<f64>(&geom, fluid, container, steps, repeats),
+        Precision::F32 => overhead_on::<f32>(&geom, fluid, container, steps, repeats),
+    }
+}
+
+/// [`coupled_overhead`] in the precision `T` of the lattices.
+fn overhead_on<T: Real>(
+    geom: &Geometry,
+    fluid: &FluidConfig,
+    container: &ContainerConfig,
+    steps: u64,
+    repeats: usize,
+) -> Result<Overhead, SimError> {
     let round_trip_before = thread_round_trip();
-    let mut bare = Fluid::from_config(&geom, fluid)?;
-    let mut field = Fluid::from_config(&geom, fluid)?;
+    let coll = fluid.validate()?;
+    let lattice = || Lattice::<T>::new(geom, fluid.tau, coll, fluid.body_force, fluid.pattern);
+    let mut bare = lattice();
+    let mut field = lattice();
     field.enable_force_field();
-    let mut sim = Coupled::new(&geom, fluid, container)?;
+    let mut sim = Coupled::<T>::new(geom, fluid, container)?;
     // As in a run between its samples (see `run`).
     sim.fluid.set_consume_field(true);
     bare.run(2);
@@ -290,9 +309,6 @@ pub fn coupled_overhead(
 }
 
 /// The lattice's per-row forced spans.
-fn forced_spans(fluid: &mut Fluid) -> &mut [ForcedSpan] {
-    match fluid {
-        Fluid::F64(l) => l.force_field_rows_mut().1,
-        Fluid::F32(l) => l.force_field_rows_mut().1,
-    }
+fn forced_spans<T: Real>(fluid: &mut Lattice<T>) -> &mut [ForcedSpan] {
+    fluid.force_field_rows_mut().1
 }

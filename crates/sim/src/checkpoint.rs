@@ -5,11 +5,11 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use squeeze_lattice::{Fluid, Lattice, Precision, Real};
+use squeeze_lattice::{Lattice, Precision, Real};
 use squeeze_limits::hash::fnv1a;
 
 use crate::config::RunConfig;
-use crate::coupled::{Coupled, RunState};
+use crate::coupled::{precision_of, AnyCoupled, Coupled, RunState};
 use crate::SimError;
 
 pub(crate) const CHECKPOINT: &str = "checkpoint.bin";
@@ -30,20 +30,17 @@ struct CheckpointHeader {
     state: RunState,
 }
 
-pub(crate) fn write_checkpoint(
+pub(crate) fn write_checkpoint<T: Real>(
     path: &Path,
     cfg: &RunConfig,
-    sim: &Coupled,
+    sim: &Coupled<T>,
     state: &RunState,
 ) -> Result<(), SimError> {
-    let raw_len = match &sim.fluid {
-        Fluid::F64(l) => l.raw().len(),
-        Fluid::F32(l) => l.raw().len(),
-    };
+    let raw_len = sim.fluid.raw().len();
     let header = CheckpointHeader {
         config: cfg.clone(),
         time: sim.time(),
-        precision: sim.fluid.precision(),
+        precision: precision_of::<T>(),
         vertices: sim.capsule.x.len(),
         populations: raw_len,
         state: state.clone(),
@@ -56,10 +53,7 @@ pub(crate) fn write_checkpoint(
     for v in sim.capsule.x.iter().chain(&sim.capsule.u).flatten() {
         b.extend_from_slice(&v.to_le_bytes());
     }
-    match &sim.fluid {
-        Fluid::F64(l) => l.raw().iter().for_each(|v| v.write_le(&mut b)),
-        Fluid::F32(l) => l.raw().iter().for_each(|v| v.write_le(&mut b)),
-    }
+    sim.fluid.raw().iter().for_each(|v| v.write_le(&mut b));
     let h = fnv1a(&b);
     b.extend_from_slice(&h.to_le_bytes());
     squeeze_limits::fsx::write_atomic(path, &b).map_err(|e| SimError::io(path, e))
@@ -81,7 +75,7 @@ pub fn read_checkpoint_config(dir: &Path) -> Result<RunConfig, SimError> {
 }
 
 /// Reads `DIR/checkpoint.bin`: the config it was written with, the simulation and the run state.
-pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), SimError> {
+pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, AnyCoupled, RunState), SimError> {
     let path = dir.join(CHECKPOINT);
     let b = std::fs::read(&path).map_err(|e| SimError::io(&path, e))?;
     if b.len() >= 8 && MAGIC_OLD.iter().any(|m| &b[..8] == *m) {
@@ -122,19 +116,37 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), Sim
         .container
         .as_ref()
         .ok_or_else(|| bad_checkpoint(&path, "no container"))?;
-    let mut sim = Coupled::new(&geom, &cfg.fluid, container)?;
-    let nv = header.vertices;
-    let mut pos = 16 + hlen;
-    let width = match header.precision {
+    let mut sim = AnyCoupled::new(&geom, &cfg.fluid, container)?;
+    let data = &body[16 + hlen..];
+    let (nv, np, t) = (header.vertices, header.populations, header.time);
+    match &mut sim {
+        AnyCoupled::F64(s) => restore(s, data, nv, np, header.precision, t, &path)?,
+        AnyCoupled::F32(s) => restore(s, data, nv, np, header.precision, t, &path)?,
+    }
+    Ok((cfg, sim, header.state))
+}
+
+/// Fills a fresh run's nodes and populations from a checkpoint's data (after the header).
+fn restore<T: Real>(
+    sim: &mut Coupled<T>,
+    body: &[u8],
+    nv: usize,
+    populations: usize,
+    precision: Precision,
+    time: u64,
+    path: &Path,
+) -> Result<(), SimError> {
+    let mut pos = 0;
+    let width = match precision {
         Precision::F64 => f64::BYTES,
         Precision::F32 => f32::BYTES,
     };
     let expected = nv
         .checked_mul(48)
-        .and_then(|v| width.checked_mul(header.populations)?.checked_add(v))
+        .and_then(|v| width.checked_mul(populations)?.checked_add(v))
         .and_then(|v| v.checked_add(pos));
     if nv != sim.capsule.x.len() || expected != Some(body.len()) {
-        return Err(bad_checkpoint(&path, "sizes do not match the config"));
+        return Err(bad_checkpoint(path, "sizes do not match the config"));
     }
     let f64_at = |pos: &mut usize| {
         let v = f64::from_le_bytes(body[*pos..*pos + 8].try_into().expect("8 bytes"));
@@ -148,11 +160,7 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, Coupled, RunState), Sim
         sim.capsule.u[k] = [f64_at(&mut pos), f64_at(&mut pos), f64_at(&mut pos)];
     }
     let data = &body[pos..];
-    match &mut sim.fluid {
-        Fluid::F64(l) => restore_populations(l, data, header.time, &path)?,
-        Fluid::F32(l) => restore_populations(l, data, header.time, &path)?,
-    }
-    Ok((cfg, sim, header.state))
+    restore_populations(&mut sim.fluid, data, time, path)
 }
 
 /// Restores the populations of `l` from their little-endian bytes `data` and the time.

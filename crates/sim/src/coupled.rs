@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use squeeze_lattice::{Fluid, FluidConfig, Geometry, Neck};
+use squeeze_lattice::{FluidConfig, Geometry, Lattice, Neck, Precision, Real};
 use squeeze_membrane::{frequency_for_faces, icosphere, Edge, Energies, Membrane};
 
 use crate::checkpoint::{read_checkpoint, write_checkpoint, CHECKPOINT};
@@ -90,9 +90,10 @@ impl PhaseTimes {
     }
 }
 
-/// Fluid plus capsule.
-pub struct Coupled {
-    pub fluid: Fluid,
+/// Fluid plus capsule, the fluid's populations stored as `T` (f64 or f32; [`AnyCoupled`] picks
+/// one from the config).
+pub struct Coupled<T: Real> {
+    pub fluid: Lattice<T>,
     pub capsule: Capsule,
     pub window: Window,
     fitted: bool,
@@ -156,15 +157,87 @@ fn unstable(step: u64, cause: String) -> SimError {
     }
 }
 
-impl Coupled {
-    /// Builds the fluid at rest and the spherical capsule at its initial position.
+/// The precision that `T` stores.
+pub fn precision_of<T: Real>() -> Precision {
+    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
+        Precision::F64
+    } else {
+        Precision::F32
+    }
+}
+
+/// A coupled run in the precision its config asks for: the one place that turns
+/// `fluid.precision` into a type. Everything below it is generic over [`Real`].
+pub enum AnyCoupled {
+    F64(Coupled<f64>),
+    F32(Coupled<f32>),
+}
+
+impl AnyCoupled {
+    /// [`Coupled::new`] with the lattice precision of `fluid_cfg.precision`.
+    pub fn new(
+        geom: &Geometry,
+        fluid_cfg: &FluidConfig,
+        c: &ContainerConfig,
+    ) -> Result<Self, SimError> {
+        Ok(match fluid_cfg.precision {
+            Precision::F64 => AnyCoupled::F64(Coupled::new(geom, fluid_cfg, c)?),
+            Precision::F32 => AnyCoupled::F32(Coupled::new(geom, fluid_cfg, c)?),
+        })
+    }
+
+    pub fn time(&self) -> u64 {
+        match self {
+            AnyCoupled::F64(s) => s.time(),
+            AnyCoupled::F32(s) => s.time(),
+        }
+    }
+
+    /// [`Coupled::step`] (the run's code, compiled in this crate, whatever calls it).
+    pub fn step(&mut self) -> Result<(), SimError> {
+        match self {
+            AnyCoupled::F64(s) => s.step(),
+            AnyCoupled::F32(s) => s.step(),
+        }
+    }
+
+    /// [`Coupled::com`].
+    pub fn com(&self) -> [f64; 3] {
+        match self {
+            AnyCoupled::F64(s) => s.com(),
+            AnyCoupled::F32(s) => s.com(),
+        }
+    }
+}
+
+impl<T: Real> Coupled<T> {
+    /// Builds the fluid at rest and the spherical capsule at its initial position. The config's
+    /// `fluid.precision` must be `T`'s ([`AnyCoupled::new`] picks `T` from it).
     pub fn new(
         geom: &Geometry,
         fluid_cfg: &FluidConfig,
         c: &ContainerConfig,
     ) -> Result<Self, SimError> {
         c.validate(geom)?;
-        let mut fluid = Fluid::from_config(geom, fluid_cfg)?;
+        let coll = fluid_cfg.validate()?;
+        if fluid_cfg.precision != precision_of::<T>() {
+            return Err(squeeze_lattice::ConfigError::new(
+                "fluid.precision",
+                format!(
+                    "{:?} asked for, but this run stores {}",
+                    fluid_cfg.precision,
+                    T::NAME
+                ),
+            )
+            .into());
+        }
+        let mut fluid = Lattice::<T>::new(
+            geom,
+            fluid_cfg.tau,
+            coll,
+            fluid_cfg.body_force,
+            fluid_cfg.pattern,
+        );
         fluid.enable_force_field();
         let freq = frequency_for_faces(c.faces).expect("validated face count");
         let centre = c.centre(geom);
@@ -553,8 +626,7 @@ pub fn run_coupled(
     std::fs::create_dir_all(out).map_err(|e| SimError::io(out, e))?;
     // Temporary files of a killed earlier run (a half-written checkpoint) are of no use.
     squeeze_limits::fsx::clean_stale_temps(out);
-    let csv_path = out.join("timeseries.csv");
-    let (cfg, mut sim, mut state, resumed_from) = match start {
+    let (cfg, sim, state, resumed_from) = match start {
         Start::Fresh => {
             let geom = cfg.validate()?;
             let c = cfg.container.as_ref().ok_or_else(|| {
@@ -563,7 +635,7 @@ pub fn run_coupled(
                     "a coupled run needs a [container] table",
                 )
             })?;
-            let sim = Coupled::new(&geom, &cfg.fluid, c)?;
+            let sim = AnyCoupled::new(&geom, &cfg.fluid, c)?;
             // A checkpoint left by an earlier run in this folder must not be resumed later.
             let stale = out.join(CHECKPOINT);
             if stale.exists() {
@@ -590,6 +662,23 @@ pub fn run_coupled(
             (c, sim, st, Some(t))
         }
     };
+    // The precision's one dispatch: the run itself is generic over it.
+    match sim {
+        AnyCoupled::F64(sim) => run_on(cfg, sim, state, resumed_from, out, progress),
+        AnyCoupled::F32(sim) => run_on(cfg, sim, state, resumed_from, out, progress),
+    }
+}
+
+/// The rest of [`run_coupled`], in the precision `T` of the run's lattice.
+fn run_on<T: Real>(
+    cfg: RunConfig,
+    mut sim: Coupled<T>,
+    mut state: RunState,
+    resumed_from: Option<u64>,
+    out: &Path,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<CoupledSummary, SimError> {
+    let csv_path = out.join("timeseries.csv");
     let geom = cfg.validate()?;
     let rc = cfg.run.clone();
     let neck = neck_span(&geom);
@@ -637,8 +726,8 @@ pub fn run_coupled(
         // set_consume_field`); before a sample, a snapshot or the last step the field stays,
         // since the fluid velocities reported (Guo's, with half the force) use it.
         let next = sim.time() + 1;
-        let observed = next % rc.sample_interval == 0
-            || (cfg.output.vtk_interval > 0 && next % cfg.output.vtk_interval == 0)
+        let observed = next.is_multiple_of(rc.sample_interval)
+            || (cfg.output.vtk_interval > 0 && next.is_multiple_of(cfg.output.vtk_interval))
             || next >= rc.max_steps;
         sim.fluid.set_consume_field(!observed);
         if let Err(e) = sim.step() {
@@ -646,7 +735,7 @@ pub fn run_coupled(
             break;
         }
         let step = sim.time();
-        if step % rc.sample_interval == 0 {
+        if step.is_multiple_of(rc.sample_interval) {
             if let Err(e) = sim.check_mesh() {
                 failure = Some(e);
                 break;
@@ -688,14 +777,17 @@ pub fn run_coupled(
                 break;
             }
         }
-        if cfg.output.vtk_interval > 0 && step % cfg.output.vtk_interval == 0 {
+        if cfg.output.vtk_interval > 0 && step.is_multiple_of(cfg.output.vtk_interval) {
             snapshot(&cfg, &sim, &mut state, &o)?;
         }
-        if rc.checkpoint_interval > 0 && step % rc.checkpoint_interval == 0 && step < rc.max_steps {
+        if rc.checkpoint_interval > 0
+            && step.is_multiple_of(rc.checkpoint_interval)
+            && step < rc.max_steps
+        {
             o.csv.flush().map_err(|e| SimError::io(&csv_path, e))?;
             write_checkpoint(&out.join(CHECKPOINT), &cfg, &sim, &state)?;
         }
-        if step % rc.check_interval == 0 {
+        if step.is_multiple_of(rc.check_interval) {
             let secs = start_clock.elapsed().as_secs_f64();
             let c = sim.com();
             progress(&Progress {

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::Serialize;
-use squeeze_lattice::{Fluid, Geometry};
+use squeeze_lattice::{Geometry, Lattice, Precision, Real};
 
 use crate::config::RunConfig;
 use crate::{Progress, SimError};
@@ -40,7 +40,7 @@ pub struct FluidSummary {
 }
 
 /// Field statistics: mean velocity, max speed, flux.
-pub fn flow_stats(fluid: &Fluid) -> ([f64; 3], f64) {
+pub fn flow_stats<T: Real>(fluid: &Lattice<T>) -> ([f64; 3], f64) {
     let n = fluid.len();
     let (sum, max) = (0..n)
         .into_par_iter()
@@ -62,7 +62,7 @@ pub fn flow_stats(fluid: &Fluid) -> ([f64; 3], f64) {
 }
 
 /// Writes `fluid.vti` with velocity, density and the solid flag.
-pub fn write_fluid_vti(fluid: &Fluid, path: &Path) -> std::io::Result<()> {
+pub fn write_fluid_vti<T: Real>(fluid: &Lattice<T>, path: &Path) -> std::io::Result<()> {
     crate::outputs::write_fluid_snapshot(fluid, path)?;
     // The same fields as legacy VTK, for readers without ImageData (meshio).
     let (rho, u) = crate::coupling::fluid_fields(fluid);
@@ -89,7 +89,29 @@ pub fn run_fluid(
     let geom = cfg.validate()?;
     std::fs::create_dir_all(out).map_err(|e| SimError::io(out, e))?;
     squeeze_limits::fsx::clean_stale_temps(out);
-    let mut fluid = Fluid::from_config(&geom, &cfg.fluid)?;
+    let f = &cfg.fluid;
+    let coll = f.validate()?;
+    // The precision's one dispatch: the run itself is generic over it.
+    match f.precision {
+        Precision::F64 => {
+            let l = Lattice::<f64>::new(&geom, f.tau, coll, f.body_force, f.pattern);
+            fluid_on(cfg, geom, l, out, progress)
+        }
+        Precision::F32 => {
+            let l = Lattice::<f32>::new(&geom, f.tau, coll, f.body_force, f.pattern);
+            fluid_on(cfg, geom, l, out, progress)
+        }
+    }
+}
+
+/// The rest of [`run_fluid`], in the precision `T` of the lattice.
+fn fluid_on<T: Real>(
+    cfg: &RunConfig,
+    geom: Geometry,
+    mut fluid: Lattice<T>,
+    out: &Path,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<FluidSummary, SimError> {
     let m0 = fluid.mass();
     let rc = &cfg.run;
     let start = Instant::now();

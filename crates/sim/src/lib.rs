@@ -6,7 +6,7 @@
 //! A capsule released in a small square duct, carried a few steps by the flow:
 //!
 //! ```
-//! use squeeze_sim::{Coupled, RunConfig};
+//! use squeeze_sim::{AnyCoupled, RunConfig};
 //!
 //! let cfg = RunConfig::from_toml(
 //!     r#"
@@ -23,7 +23,9 @@
 //! )
 //! .unwrap();
 //! let geom = cfg.validate().unwrap();
-//! let mut sim = Coupled::new(&geom, &cfg.fluid, cfg.container.as_ref().unwrap()).unwrap();
+//! // In the precision the config asks for (f64, the default); `Coupled::<f64>::new` gives the
+//! // generic run itself.
+//! let mut sim = AnyCoupled::new(&geom, &cfg.fluid, cfg.container.as_ref().unwrap()).unwrap();
 //! let x0 = sim.com()[0];
 //! for _ in 0..20 {
 //!     sim.step().unwrap();
@@ -57,7 +59,7 @@ use std::path::{Path, PathBuf};
 pub const PHYSICS_VERSION: u32 = 3;
 
 pub use config::{ContainerConfig, RunConfig};
-pub use coupled::{run_coupled, Coupled, CoupledSummary, Start};
+pub use coupled::{run_coupled, AnyCoupled, Coupled, CoupledSummary, Start};
 pub use coupling::WallRepulsion;
 pub use fluid_run::{run_fluid, FluidSummary};
 use squeeze_lattice::ConfigError;

@@ -6,7 +6,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use squeeze_lattice::Fluid;
+use squeeze_lattice::{Lattice, Real};
 
 use crate::config::RunConfig;
 use crate::coupled::{Coupled, RunState};
@@ -90,9 +90,9 @@ impl Outputs {
     }
 }
 
-pub(crate) fn snapshot(
+pub(crate) fn snapshot<T: Real>(
     cfg: &RunConfig,
-    sim: &Coupled,
+    sim: &Coupled<T>,
     state: &mut RunState,
     out: &Outputs,
 ) -> Result<(), SimError> {
@@ -119,7 +119,7 @@ pub(crate) fn snapshot(
 }
 
 /// The fluid as .vti: velocity, density, solid.
-pub fn write_fluid_snapshot(fluid: &Fluid, path: &Path) -> std::io::Result<()> {
+pub fn write_fluid_snapshot<T: Real>(fluid: &Lattice<T>, path: &Path) -> std::io::Result<()> {
     let (rho, u) = crate::coupling::fluid_fields(fluid);
     let vel: Vec<f64> = u.iter().flatten().copied().collect();
     let solid: Vec<u8> = fluid.solid_mask().iter().map(|&s| s as u8).collect();
@@ -136,8 +136,8 @@ pub fn write_fluid_snapshot(fluid: &Fluid, path: &Path) -> std::io::Result<()> {
 
 /// Records the shape at the instants of a passage: release, front at the entry, centre at the
 /// entry, middle and exit of the neck, rear past the exit.
-pub(crate) fn record_shapes(
-    sim: &Coupled,
+pub(crate) fn record_shapes<T: Real>(
+    sim: &Coupled<T>,
     state: &mut RunState,
     neck: Option<NeckSpan>,
     s: &Sample,
@@ -174,7 +174,7 @@ pub(crate) fn record_shapes(
     }
 }
 
-impl Coupled {
+impl<T: Real> Coupled<T> {
     /// Writes the membrane as .vtp (node velocity and force, per-face I1, I2 and area ratio),
     /// shifted by a multiple of nx so that its centre lies in the periodic domain.
     pub fn write_membrane_vtp(&self, path: &Path) -> std::io::Result<()> {

@@ -65,7 +65,7 @@ pub fn stokes_drag(
         .and_then(|v| v.parse().ok())
         .unwrap_or(0.5);
     c.kappa_alpha = c.kappa_s;
-    let mut sim = Coupled::new(&geom, &fluid, &c)?;
+    let mut sim = Coupled::<f64>::new(&geom, &fluid, &c)?;
     let v0 = sim.capsule.membrane.reference_volume();
     let mut tail = Vec::new();
     let mut history = Vec::new();
@@ -196,11 +196,9 @@ pub fn taylor_shear(ca: f64, r: f64, steps: u64) -> Result<ShearResult, SimError
     c.law = StrainLaw::Skalak;
     c.bending = BendingKind::JulicherReference;
     let fluid = FluidConfig::default();
-    let mut sim = Coupled::new(&geom, &fluid, &c)?;
+    let mut sim = Coupled::<f64>::new(&geom, &fluid, &c)?;
     let zc = geom.axis().1;
-    if let squeeze_lattice::Fluid::F64(l) = &mut sim.fluid {
-        init_shear(l, gamma, zc);
-    }
+    init_shear(&mut sim.fluid, gamma, zc);
     let faces = sim.capsule.membrane.faces().to_vec();
     let v0 = sim.capsule.membrane.reference_volume();
     let mark = 0usize;

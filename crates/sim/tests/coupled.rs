@@ -177,7 +177,7 @@ fn an_f32_run_resumes_bit_identical() {
     let s = run_in(&cfg, &full, Start::Fresh, 2).unwrap();
     let (_, sim, _) = read_checkpoint(&full).unwrap();
     assert_eq!(sim.time(), 200);
-    assert_eq!(sim.fluid.precision(), squeeze_lattice::Precision::F32);
+    assert!(matches!(sim, squeeze_sim::AnyCoupled::F32(_)));
     let part = tmp("f32-part");
     std::fs::create_dir_all(&part).unwrap();
     std::fs::copy(full.join("checkpoint.bin"), part.join("checkpoint.bin")).unwrap();
@@ -244,7 +244,7 @@ plots = false
 "#;
     let cfg = RunConfig::from_toml(text).unwrap();
     let geom = cfg.validate().unwrap();
-    let mut sim = Coupled::new(&geom, &cfg.fluid, cfg.container.as_ref().unwrap()).unwrap();
+    let mut sim = Coupled::<f64>::new(&geom, &cfg.fluid, cfg.container.as_ref().unwrap()).unwrap();
     // The wall is halfway between the last fluid node z = 19 and the solid plane z = 20.
     let wall = 19.5;
     let mut top = 0.0f64;
@@ -265,8 +265,8 @@ fn consuming_the_force_field_changes_no_value() {
     let geom = cfg.validate().unwrap();
     let c = cfg.container.as_ref().unwrap();
     let (mut keep, mut eat) = (
-        Coupled::new(&geom, &cfg.fluid, c).unwrap(),
-        Coupled::new(&geom, &cfg.fluid, c).unwrap(),
+        Coupled::<f64>::new(&geom, &cfg.fluid, c).unwrap(),
+        Coupled::<f64>::new(&geom, &cfg.fluid, c).unwrap(),
     );
     eat.fluid.set_consume_field(true);
     for step in 0..60 {
@@ -277,11 +277,10 @@ fn consuming_the_force_field_changes_no_value() {
             keep.capsule.x, eat.capsule.x,
             "step {step}: positions differ"
         );
-        let raw = |s: &Coupled| match &s.fluid {
-            squeeze_lattice::Fluid::F64(l) => l.raw().to_vec(),
-            squeeze_lattice::Fluid::F32(_) => unreachable!("the test case is f64"),
-        };
-        assert!(raw(&keep) == raw(&eat), "step {step}: populations differ");
+        assert!(
+            keep.fluid.raw() == eat.fluid.raw(),
+            "step {step}: populations differ"
+        );
     }
 }
 

@@ -1,7 +1,7 @@
 //! The lattice's force field as the window writes it: rows added with their forced spans
 //! grown, and cleared again before the next spread.
 
-use squeeze_lattice::{Fluid, ForcedSpan, Lattice, Real};
+use squeeze_lattice::{ForcedSpan, Lattice, Real};
 
 use super::spread::{Points, SlabCtx};
 use super::window::{Window, SOLID};
@@ -171,67 +171,56 @@ impl Window {
     /// Zeroes the lattice force field where [`Window::spread_to`] or [`Window::add_to`] put this
     /// window's forces (the
     /// field is zero everywhere else), and empties those rows' forced spans.
-    pub fn clear_in(&self, fluid: &mut Fluid) {
-        fn go<T: Real>(w: &Window, l: &mut Lattice<T>) {
-            let (nx, stride) = (l.geometry().nx, l.stride());
-            let zero = l.field_is_zero();
-            let (field, forced) = l.force_field_rows_mut();
-            if zero {
-                // The last step consumed the field (`Lattice::set_consume_field`): only the
-                // spans are left to reset. The rows' field lines are asked for all the same
-                // (the spreading, next, writes there, and after the sweep they are cold):
-                // without it spreading took 45-53 us instead of 39-41.
-                let (ptr, len) = (field.as_ptr(), field.len());
-                let mut r = 0;
-                let from = w.split_plane() * w.dims[1];
-                w.for_each_row(nx, |row, _| {
-                    if r >= from {
-                        w.prefetch_row_raw(ptr, len, stride, r);
-                    }
-                    r += 1;
-                    if let Some(row) = row {
-                        forced[row] = ForcedSpan::NONE;
-                    }
-                });
-                return;
-            }
-            const AHEAD: usize = 4;
+    pub fn clear_in<T: Real>(&self, l: &mut Lattice<T>) {
+        let w = self;
+        let (nx, stride) = (l.geometry().nx, l.stride());
+        let zero = l.field_is_zero();
+        let (field, forced) = l.force_field_rows_mut();
+        if zero {
+            // The last step consumed the field (`Lattice::set_consume_field`): only the
+            // spans are left to reset. The rows' field lines are asked for all the same
+            // (the spreading, next, writes there, and after the sweep they are cold):
+            // without it spreading took 45-53 us instead of 39-41.
             let (ptr, len) = (field.as_ptr(), field.len());
-            for r in 0..AHEAD {
-                w.prefetch_row_raw(ptr, len, stride, r);
-            }
             let mut r = 0;
-            w.for_each_row(nx, |row, cells| {
-                w.prefetch_row_raw(ptr, len, stride, r + AHEAD);
+            let from = w.split_plane() * w.dims[1];
+            w.for_each_row(nx, |row, _| {
+                if r >= from {
+                    w.prefetch_row_raw(ptr, len, stride, r);
+                }
                 r += 1;
-                let Some(row) = row else { return };
-                forced[row] = ForcedSpan::NONE;
-                for (&n, _) in cells.filter(|(&n, &need)| need && n != SOLID) {
-                    for a in 0..3 {
-                        field[a * stride + n as usize] = T::default();
-                    }
+                if let Some(row) = row {
+                    forced[row] = ForcedSpan::NONE;
                 }
             });
+            return;
         }
-        match fluid {
-            Fluid::F64(l) => go(self, l),
-            Fluid::F32(l) => go(self, l),
+        const AHEAD: usize = 4;
+        let (ptr, len) = (field.as_ptr(), field.len());
+        for r in 0..AHEAD {
+            w.prefetch_row_raw(ptr, len, stride, r);
         }
+        let mut r = 0;
+        w.for_each_row(nx, |row, cells| {
+            w.prefetch_row_raw(ptr, len, stride, r + AHEAD);
+            r += 1;
+            let Some(row) = row else { return };
+            forced[row] = ForcedSpan::NONE;
+            for (&n, _) in cells.filter(|(&n, &need)| need && n != SOLID) {
+                for a in 0..3 {
+                    field[a * stride + n as usize] = T::default();
+                }
+            }
+        });
     }
 
     /// Adds the window's force buffer to the lattice force field on fluid nodes (the share on
     /// solid cells is dropped: the wall carries it) and grows the forced span of the rows it
     /// touches over the nodes written (the whole row where the window wraps around x).
-    pub fn add_to(&self, fluid: &mut Fluid) {
-        fn go<T: Real>(w: &Window, l: &mut Lattice<T>) {
-            let (nx, stride) = (l.geometry().nx, l.stride());
-            let (field, forced) = l.force_field_rows_mut();
-            w.add_to_field(field, forced, nx, stride);
-        }
-        match fluid {
-            Fluid::F64(l) => go(self, l),
-            Fluid::F32(l) => go(self, l),
-        }
+    pub fn add_to<T: Real>(&self, l: &mut Lattice<T>) {
+        let (nx, stride) = (l.geometry().nx, l.stride());
+        let (field, forced) = l.force_field_rows_mut();
+        self.add_to_field(field, forced, nx, stride);
     }
 
     pub(super) fn add_to_field<T: Real>(

@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 use squeeze_lattice::d3q19::{C, Q, W};
-use squeeze_lattice::{Fluid, Lattice, Real, Slots};
+use squeeze_lattice::{Lattice, Real, Slots};
 
 /// How the lattice's storage is read at the current time (see `Lattice::populations`).
 #[derive(Clone, Copy)]
@@ -237,76 +237,58 @@ pub(super) fn nan_max(a: f64, b: f64) -> f64 {
 }
 
 /// Largest fluid speed over the whole lattice (NaN if any velocity is NaN).
-pub fn max_fluid_speed(fluid: &Fluid) -> f64 {
-    fn go<T: Real>(l: &Lattice<T>) -> f64 {
-        let lay = Layout::of(l);
-        let solid = l.solid_mask();
-        (0..lay.ny * lay.nz)
-            .into_par_iter()
-            .map(|row| {
-                let (y, z) = (row % lay.ny, row / lay.ny);
-                let mut m = 0.0f64;
-                for x in 0..lay.nx {
-                    let node = x + lay.nx * row;
-                    if solid[node] {
-                        continue;
-                    }
-                    let u = node_moments(l, &lay, node, [x, y, z]).1;
-                    let s = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
-                    if s.is_nan() {
-                        return f64::NAN;
-                    }
-                    m = m.max(s);
+pub fn max_fluid_speed<T: Real>(l: &Lattice<T>) -> f64 {
+    let lay = Layout::of(l);
+    let solid = l.solid_mask();
+    (0..lay.ny * lay.nz)
+        .into_par_iter()
+        .map(|row| {
+            let (y, z) = (row % lay.ny, row / lay.ny);
+            let mut m = 0.0f64;
+            for x in 0..lay.nx {
+                let node = x + lay.nx * row;
+                if solid[node] {
+                    continue;
                 }
-                m
-            })
-            .reduce(|| 0.0, nan_max)
-    }
-    match fluid {
-        Fluid::F64(l) => go(l),
-        Fluid::F32(l) => go(l),
-    }
+                let u = node_moments(l, &lay, node, [x, y, z]).1;
+                let s = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+                if s.is_nan() {
+                    return f64::NAN;
+                }
+                m = m.max(s);
+            }
+            m
+        })
+        .reduce(|| 0.0, nan_max)
 }
 
 /// Density and velocity of every node (rest state at solid nodes), x fastest.
-pub fn fluid_fields(fluid: &Fluid) -> (Vec<f64>, Vec<[f64; 3]>) {
-    fn go<T: Real>(l: &Lattice<T>) -> (Vec<f64>, Vec<[f64; 3]>) {
-        let lay = Layout::of(l);
-        let solid = l.solid_mask();
-        let m: Vec<(f64, [f64; 3])> = (0..l.len())
-            .into_par_iter()
-            .map(|n| {
-                if solid[n] {
-                    (1.0, [0.0; 3])
-                } else {
-                    node_moments(
-                        l,
-                        &lay,
-                        n,
-                        [n % lay.nx, (n / lay.nx) % lay.ny, n / (lay.nx * lay.ny)],
-                    )
-                }
-            })
-            .collect();
-        m.into_iter().unzip()
-    }
-    match fluid {
-        Fluid::F64(l) => go(l),
-        Fluid::F32(l) => go(l),
-    }
+pub fn fluid_fields<T: Real>(l: &Lattice<T>) -> (Vec<f64>, Vec<[f64; 3]>) {
+    let lay = Layout::of(l);
+    let solid = l.solid_mask();
+    let m: Vec<(f64, [f64; 3])> = (0..l.len())
+        .into_par_iter()
+        .map(|n| {
+            if solid[n] {
+                (1.0, [0.0; 3])
+            } else {
+                node_moments(
+                    l,
+                    &lay,
+                    n,
+                    [n % lay.nx, (n / lay.nx) % lay.ny, n / (lay.nx * lay.ny)],
+                )
+            }
+        })
+        .collect();
+    m.into_iter().unzip()
 }
 
-/// Velocity of a node computed the fast way (tests compare it with `Fluid::velocity`).
-pub fn fast_velocity(fluid: &Fluid, node: usize) -> [f64; 3] {
-    fn go<T: Real>(l: &Lattice<T>, node: usize) -> [f64; 3] {
-        if l.is_solid(node) {
-            return [0.0; 3];
-        }
-        let lay = Layout::of(l);
-        node_moments(l, &lay, node, l.coords(node)).1
+/// Velocity of a node computed the fast way (tests compare it with `Lattice::velocity`).
+pub fn fast_velocity<T: Real>(l: &Lattice<T>, node: usize) -> [f64; 3] {
+    if l.is_solid(node) {
+        return [0.0; 3];
     }
-    match fluid {
-        Fluid::F64(l) => go(l, node),
-        Fluid::F32(l) => go(l, node),
-    }
+    let lay = Layout::of(l);
+    node_moments(l, &lay, node, l.coords(node)).1
 }

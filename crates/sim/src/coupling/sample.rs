@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 use squeeze_lattice::d3q19::{C, Q, W};
-use squeeze_lattice::{Fluid, Lattice, Real};
+use squeeze_lattice::{Lattice, Real};
 
 use super::moments::{moments, nan_max, prefetch, wrap1, yw_of, zw_of, Layout, LANES};
 use super::window::{Window, SOLID};
@@ -13,14 +13,8 @@ impl Window {
     /// solid cells). Rows are processed population by population, so that each population is
     /// read as a contiguous run (memory-level parallelism), with the same summation order as
     /// `Lattice::moments`.
-    pub fn sample_velocity(&mut self, fluid: &Fluid) {
-        fn go<T: Real>(w: &mut Window, l: &Lattice<T>) {
-            w.sample(l)
-        }
-        match fluid {
-            Fluid::F64(l) => go(self, l),
-            Fluid::F32(l) => go(self, l),
-        }
+    pub fn sample_velocity<T: Real>(&mut self, l: &Lattice<T>) {
+        self.sample(l)
     }
 
     /// Fills the window's velocities from the velocity the lattice's last collision used
@@ -32,76 +26,71 @@ impl Window {
     /// the cells (NaN if any velocity is NaN).
     ///
     /// Three loads per cell instead of the nineteen scattered population loads of sampling.
-    pub fn read_step_velocity(&mut self, fluid: &Fluid) -> f64 {
-        fn go<T: Real>(w: &mut Window, l: &Lattice<T>) -> f64 {
-            let (u, stride) = (l.step_velocity(), l.stride());
-            let geom = l.geometry();
-            let [d0, d1, _] = w.dims;
-            let d0 = d0.max(1);
-            let mut vel = std::mem::take(&mut w.vel);
-            let (origin, nodes, need) = (w.origin, &w.node, &w.need);
-            const ROWS: usize = 16;
-            // Rows whose lines are asked for ahead of the one being read.
-            const AHEAD: usize = 3;
-            let wr = &*w;
-            // Rows of nodes read in turn from `first_row` into `out`: the largest square speed.
-            let read = |first_row: usize, out: &mut [[f64; 3]]| -> f64 {
-                for r in first_row..first_row + AHEAD {
-                    wr.prefetch_row(u, stride, r);
+    pub fn read_step_velocity<T: Real>(&mut self, l: &Lattice<T>) -> f64 {
+        let w = self;
+        let (u, stride) = (l.step_velocity(), l.stride());
+        let geom = l.geometry();
+        let [d0, d1, _] = w.dims;
+        let d0 = d0.max(1);
+        let mut vel = std::mem::take(&mut w.vel);
+        let (origin, nodes, need) = (w.origin, &w.node, &w.need);
+        const ROWS: usize = 16;
+        // Rows whose lines are asked for ahead of the one being read.
+        const AHEAD: usize = 3;
+        let wr = &*w;
+        // Rows of nodes read in turn from `first_row` into `out`: the largest square speed.
+        let read = |first_row: usize, out: &mut [[f64; 3]]| -> f64 {
+            for r in first_row..first_row + AHEAD {
+                wr.prefetch_row(u, stride, r);
+            }
+            // Largest square speed, and a sum of them that is NaN if any is (squares
+            // are never negative, so the sum cannot cancel to NaN): no branch per cell.
+            let (mut m, mut sum) = (0.0f64, 0.0f64);
+            for (i, out) in out.chunks_mut(d0).enumerate() {
+                let r = first_row + i;
+                wr.prefetch_row(u, stride, r + AHEAD);
+                // Outside the covered range no cell is covered.
+                let (lo, hi) = wr.covered_range(r);
+                out[..lo].fill([0.0; 3]);
+                out[hi..].fill([0.0; 3]);
+                for (k, v) in out.iter_mut().enumerate().take(hi).skip(lo) {
+                    let cell = r * d0 + k;
+                    let n = nodes[cell];
+                    *v = if !need[cell] {
+                        [0.0; 3]
+                    } else if n == SOLID {
+                        let z = origin[2] + (cell / d0 / d1) as i64;
+                        geom.wall_velocity_at(z)
+                    } else {
+                        let n = n as usize;
+                        [0, 1, 2].map(|a| u[a * stride + n].to_f64())
+                    };
+                    let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                    m = if s2 > m { s2 } else { m };
+                    sum += s2;
                 }
-                // Largest square speed, and a sum of them that is NaN if any is (squares
-                // are never negative, so the sum cannot cancel to NaN): no branch per cell.
-                let (mut m, mut sum) = (0.0f64, 0.0f64);
-                for (i, out) in out.chunks_mut(d0).enumerate() {
-                    let r = first_row + i;
-                    wr.prefetch_row(u, stride, r + AHEAD);
-                    // Outside the covered range no cell is covered.
-                    let (lo, hi) = wr.covered_range(r);
-                    out[..lo].fill([0.0; 3]);
-                    out[hi..].fill([0.0; 3]);
-                    for (k, v) in out.iter_mut().enumerate().take(hi).skip(lo) {
-                        let cell = r * d0 + k;
-                        let n = nodes[cell];
-                        *v = if !need[cell] {
-                            [0.0; 3]
-                        } else if n == SOLID {
-                            let z = origin[2] + (cell / d0 / d1) as i64;
-                            geom.wall_velocity_at(z)
-                        } else {
-                            let n = n as usize;
-                            [0, 1, 2].map(|a| u[a * stride + n].to_f64())
-                        };
-                        let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-                        m = if s2 > m { s2 } else { m };
-                        sum += s2;
-                    }
-                }
-                if sum.is_nan() {
-                    f64::NAN
-                } else {
-                    m
-                }
-            };
-            // The halves below and above the split plane side by side, the lower on this
-            // thread: the threads that collided (and so wrote) those rows' velocities, when the
-            // lattice sweep was split at the same plane (`Window::split_row`).
-            let half = |first_row: usize, v: &mut [[f64; 3]]| {
-                v.par_chunks_mut(d0 * ROWS)
-                    .enumerate()
-                    .map(|(task, out)| read(first_row + task * ROWS, out))
-                    .reduce(|| 0.0, nan_max)
-            };
-            let split = (wr.split_plane() * d1 * d0).min(vel.len());
-            let (lower, upper) = vel.split_at_mut(split);
-            let (a, b) = rayon::join(|| half(0, lower), || half(split / d0, upper));
-            let max2 = nan_max(a, b);
-            w.vel = vel;
-            max2.sqrt()
-        }
-        match fluid {
-            Fluid::F64(l) => go(self, l),
-            Fluid::F32(l) => go(self, l),
-        }
+            }
+            if sum.is_nan() {
+                f64::NAN
+            } else {
+                m
+            }
+        };
+        // The halves below and above the split plane side by side, the lower on this
+        // thread: the threads that collided (and so wrote) those rows' velocities, when the
+        // lattice sweep was split at the same plane (`Window::split_row`).
+        let half = |first_row: usize, v: &mut [[f64; 3]]| {
+            v.par_chunks_mut(d0 * ROWS)
+                .enumerate()
+                .map(|(task, out)| read(first_row + task * ROWS, out))
+                .reduce(|| 0.0, nan_max)
+        };
+        let split = (wr.split_plane() * d1 * d0).min(vel.len());
+        let (lower, upper) = vel.split_at_mut(split);
+        let (a, b) = rayon::join(|| half(0, lower), || half(split / d0, upper));
+        let max2 = nan_max(a, b);
+        w.vel = vel;
+        max2.sqrt()
     }
 
     pub(super) fn sample<T: Real>(&mut self, l: &Lattice<T>) {

@@ -3,7 +3,7 @@
 //! summed straight into an f64 field).
 
 use rayon::prelude::*;
-use squeeze_lattice::{Fluid, ForcedSpan, Geometry, Lattice, Real};
+use squeeze_lattice::{ForcedSpan, Geometry, Lattice, Real};
 
 #[cfg(target_arch = "x86_64")]
 use super::avx;
@@ -173,43 +173,32 @@ impl Window {
     /// the two calls in turn). Where the window is wider than a periodic box (two window rows
     /// on one lattice row), or was fitted against another geometry than the lattice's, the rows
     /// are added serially after the spread.
-    pub fn spread_to(
+    pub fn spread_to<T: Real>(
         &mut self,
         kernel: Kernel,
         points: &[[f64; 3]],
         forces: &[[f64; 3]],
-        fluid: &mut Fluid,
+        l: &mut Lattice<T>,
     ) {
-        fn go<T: Real>(
-            w: &mut Window,
-            kernel: Kernel,
-            points: &[[f64; 3]],
-            forces: &[[f64; 3]],
-            l: &mut Lattice<T>,
-        ) {
-            let g = l.geometry();
-            let (nx, stride) = (g.nx, l.stride());
-            let wraps = !w.rows_are_distinct(g);
-            let (field, forced) = l.force_field_rows_mut();
-            if !wraps {
-                let sink = RowSink::new(field, forced, nx, stride);
-                w.spread_slabs(kernel, points, forces, Some(sink));
-            } else {
-                w.spread_slabs::<T>(kernel, points, forces, None);
-                w.add_to_field(field, forced, nx, stride);
+        // The direct path is f64 only (a type test the compiler resolves per precision).
+        #[cfg(target_arch = "x86_64")]
+        if let Some(l) = (l as &mut dyn std::any::Any).downcast_mut::<Lattice<f64>>() {
+            if self.direct_ok(kernel, l.geometry()) && !self.stale(kernel, points) {
+                let (nx, stride) = (l.geometry().nx, l.stride());
+                let (field, forced) = l.force_field_rows_mut();
+                return self.spread_direct(kernel, points, forces, field, forced, nx, stride);
             }
         }
-        match fluid {
-            Fluid::F64(l) => {
-                #[cfg(target_arch = "x86_64")]
-                if self.direct_ok(kernel, l.geometry()) && !self.stale(kernel, points) {
-                    let (nx, stride) = (l.geometry().nx, l.stride());
-                    let (field, forced) = l.force_field_rows_mut();
-                    return self.spread_direct(kernel, points, forces, field, forced, nx, stride);
-                }
-                go(self, kernel, points, forces, l)
-            }
-            Fluid::F32(l) => go(self, kernel, points, forces, l),
+        let g = l.geometry();
+        let (nx, stride) = (g.nx, l.stride());
+        let wraps = !self.rows_are_distinct(g);
+        let (field, forced) = l.force_field_rows_mut();
+        if !wraps {
+            let sink = RowSink::new(field, forced, nx, stride);
+            self.spread_slabs(kernel, points, forces, Some(sink));
+        } else {
+            self.spread_slabs::<T>(kernel, points, forces, None);
+            self.add_to_field(field, forced, nx, stride);
         }
     }
 

@@ -4,9 +4,8 @@
 use super::kernel::floor;
 use super::window::SOLID;
 use super::*;
-use squeeze_lattice::{
-    Duct, Fluid, FluidConfig, GeometryConfig, Lattice, Pattern, Precision, Real,
-};
+use crate::coupled::precision_of;
+use squeeze_lattice::{Duct, FluidConfig, Geometry, GeometryConfig, Lattice, Pattern, Real};
 
 const KERNELS: [Kernel; 3] = [Kernel::Peskin4, Kernel::Peskin3, Kernel::Linear];
 
@@ -80,11 +79,17 @@ fn weights_sum_to_one_and_first_moment_vanishes() {
     assert!((w.iter().map(|w| w * w).sum::<f64>() - 0.375).abs() < 1e-14);
 }
 
-fn periodic_fluid(n: usize) -> Fluid {
+/// A lattice at rest for `cfg` storing `T` (`cfg.precision` is not read).
+fn lattice<T: Real>(geom: &Geometry, cfg: &FluidConfig) -> Lattice<T> {
+    let coll = cfg.validate().unwrap();
+    Lattice::new(geom, cfg.tau, coll, cfg.body_force, cfg.pattern)
+}
+
+fn periodic_fluid(n: usize) -> Lattice<f64> {
     let geom = GeometryConfig::plain(n, n, n, Duct::Periodic)
         .resolve()
         .unwrap();
-    let mut f = Fluid::from_config(&geom, &FluidConfig::default()).unwrap();
+    let mut f = lattice(&geom, &FluidConfig::default());
     f.enable_force_field();
     f
 }
@@ -92,7 +97,7 @@ fn periodic_fluid(n: usize) -> Fluid {
 /// Window over a random cloud of points in a periodic box with a given velocity field.
 fn window_with(
     kernel: Kernel,
-    fluid: &Fluid,
+    fluid: &Lattice<f64>,
     pts: &[[f64; 3]],
     u: impl Fn([i64; 3]) -> [f64; 3],
 ) -> Window {
@@ -112,14 +117,14 @@ fn window_with(
 
 /// A 24 x 20 x 20 fluid: the square duct with a short neck (walls inside a window), or a
 /// periodic box.
-fn small_fluid(duct: Duct) -> Fluid {
+fn small_fluid(duct: Duct) -> Lattice<f64> {
     let mut g = GeometryConfig::plain(24, 20, 20, duct);
     if duct == Duct::Square {
         g.neck = squeeze_lattice::NeckKind::Finite;
         g.neck_radius = Some(5.5);
         g.neck_length = Some(8);
     }
-    Fluid::from_config(&g.resolve().unwrap(), &FluidConfig::default()).unwrap()
+    lattice(&g.resolve().unwrap(), &FluidConfig::default())
 }
 
 #[test]
@@ -186,7 +191,7 @@ fn cloud(seed: &mut u64, n: usize, lo: f64, span: f64) -> Vec<[f64; 3]> {
 
 /// The fluid of the coupled-sequence tests: 20 x 14 x 14, a short neck in the square duct
 /// (walls inside the window), body-force driven, force field on.
-fn sequence_fluid(precision: Precision, duct: Duct) -> Fluid {
+fn sequence_fluid<T: Real>(duct: Duct) -> Lattice<T> {
     let mut g = GeometryConfig::plain(20, 14, 14, duct);
     if duct == Duct::Square {
         g.neck = squeeze_lattice::NeckKind::Finite;
@@ -196,10 +201,9 @@ fn sequence_fluid(precision: Precision, duct: Duct) -> Fluid {
     let geom = g.resolve().unwrap();
     let cfg = FluidConfig {
         body_force: [1e-4, 0.0, 0.0],
-        precision,
         ..FluidConfig::default()
     };
-    let mut fluid = Fluid::from_config(&geom, &cfg).unwrap();
+    let mut fluid = lattice(&geom, &cfg);
     fluid.enable_force_field();
     fluid
 }
@@ -209,8 +213,9 @@ fn read_step_velocity_reports_a_nan() {
     // One NaN force at one point makes the collision's velocity NaN at the cells its
     // stencil covers: the largest speed the read returns is NaN (the stability guard's
     // cue), for either precision; finite forces give a finite speed.
-    for precision in [Precision::F64, Precision::F32] {
-        let mut fluid = sequence_fluid(precision, Duct::Periodic);
+    fn check<T: Real>() {
+        let precision = precision_of::<T>();
+        let mut fluid = sequence_fluid::<T>(Duct::Periodic);
         let mut s = 5;
         let pts = cloud(&mut s, 30, 3.0, 8.0);
         let mut w = Window::default();
@@ -227,6 +232,8 @@ fn read_step_velocity_reports_a_nan() {
             assert_eq!(vmax.is_nan(), poison, "{precision:?}: {vmax}");
         }
     }
+    check::<f64>();
+    check::<f32>();
 }
 
 #[test]
@@ -235,14 +242,15 @@ fn step_velocity_is_the_sampled_velocity_before_the_step() {
     // that move, in a duct with a neck (walls in the window) and a periodic box, f64 and
     // f32: the velocity the collision used equals the velocity sampled from the
     // populations just before the step, with the same field.
-    for precision in [Precision::F64, Precision::F32] {
+    fn check<T: Real>() {
+        let precision = precision_of::<T>();
         for duct in [Duct::Square, Duct::Periodic] {
-            let mut fluid = sequence_fluid(precision, duct);
+            let mut fluid = sequence_fluid::<T>(duct);
             fluid.run(7);
             let mut s = 11;
             let mut pts = cloud(&mut s, 40, 3.0, 8.0);
             let mut w = Window::default();
-            let tol = if precision == Precision::F64 {
+            let tol = if precision == squeeze_lattice::Precision::F64 {
                 1e-15
             } else {
                 1e-8
@@ -277,6 +285,8 @@ fn step_velocity_is_the_sampled_velocity_before_the_step() {
             }
         }
     }
+    check::<f64>();
+    check::<f32>();
 }
 
 #[test]
@@ -397,7 +407,7 @@ fn parallel_spreading_is_bit_identical_to_a_serial_sweep() {
 
 fn spreading_matches_serial(duct: Duct) {
     let geom = GeometryConfig::plain(24, 20, 20, duct).resolve().unwrap();
-    let fluid = Fluid::from_config(&geom, &FluidConfig::default()).unwrap();
+    let fluid = lattice::<f64>(&geom, &FluidConfig::default());
     let mut s = 17;
     let pts = cloud(&mut s, 300, 0.3, 18.0);
     let forces = cloud(&mut s, 300, -1.0, 2.0);
@@ -481,18 +491,12 @@ fn avx_paths_give_the_baseline_bits() {
 }
 
 /// The lattice's force field (as f64 bits) and forced spans.
-fn field_state(fluid: &mut Fluid) -> (Vec<u64>, Vec<(u32, u32)>) {
-    fn go<T: Real>(l: &mut Lattice<T>) -> (Vec<u64>, Vec<(u32, u32)>) {
-        let (field, spans) = l.force_field_rows_mut();
-        (
-            field.iter().map(|v| v.to_f64().to_bits()).collect(),
-            spans.iter().map(|s| (s.lo, s.hi)).collect(),
-        )
-    }
-    match fluid {
-        Fluid::F64(l) => go(l),
-        Fluid::F32(l) => go(l),
-    }
+fn field_state<T: Real>(l: &mut Lattice<T>) -> (Vec<u64>, Vec<(u32, u32)>) {
+    let (field, spans) = l.force_field_rows_mut();
+    (
+        field.iter().map(|v| v.to_f64().to_bits()).collect(),
+        spans.iter().map(|s| (s.lo, s.hi)).collect(),
+    )
 }
 
 #[test]
@@ -505,51 +509,50 @@ fn fused_spreading_equals_spread_then_add() {
         (Duct::Periodic, 2.3, 9.0),
         (Duct::Periodic, 0.3, 18.0),
     ];
-    for (duct, lo, span) in cases {
-        for precision in [Precision::F64, Precision::F32] {
-            let mut s = 5;
-            let pts = cloud(&mut s, 200, lo, span);
-            let forces = cloud(&mut s, 200, -1.0, 2.0);
-            let moved: Vec<[f64; 3]> = pts.iter().map(|p| p.map(|c| c + 0.7)).collect();
-            let fresh = || {
-                let mut g = GeometryConfig::plain(24, 20, 20, duct);
-                if duct == Duct::Square {
-                    g.neck = squeeze_lattice::NeckKind::Finite;
-                    g.neck_radius = Some(5.5);
-                    g.neck_length = Some(8);
-                }
-                let cfg = FluidConfig {
-                    precision,
-                    ..FluidConfig::default()
-                };
-                let mut f = Fluid::from_config(&g.resolve().unwrap(), &cfg).unwrap();
-                f.enable_force_field();
-                f
-            };
-            let (mut a, mut b) = (fresh(), fresh());
-            let (mut wa, mut wb) = (Window::default(), Window::default());
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(3)
-                .build()
-                .unwrap();
-            for (round, p) in [&pts, &moved].into_iter().enumerate() {
-                if round > 0 {
-                    wa.clear_in(&mut a);
-                    wb.clear_in(&mut b);
-                }
-                wa.fit(Kernel::Peskin4, p, a.geometry(), a.solid_mask());
-                wb.fit(Kernel::Peskin4, p, b.geometry(), b.solid_mask());
-                wa.spread(Kernel::Peskin4, p, &forces);
-                wa.add_to(&mut a);
-                pool.install(|| wb.spread_to(Kernel::Peskin4, p, &forces, &mut b));
-                let (sa, sb) = (field_state(&mut a), field_state(&mut b));
-                let case = format!("{duct:?} {lo} {precision:?} round {round}");
-                assert!(sa.0.iter().any(|&v| v != 0), "{case}: no force");
-                assert!(sa.1.iter().any(|s| s.0 < s.1), "{case}: no span");
-                assert_eq!(sa.0, sb.0, "{case}: field");
-                assert_eq!(sa.1, sb.1, "{case}: spans");
+    fn check<T: Real>(duct: Duct, lo: f64, span: f64) {
+        let precision = precision_of::<T>();
+        let mut s = 5;
+        let pts = cloud(&mut s, 200, lo, span);
+        let forces = cloud(&mut s, 200, -1.0, 2.0);
+        let moved: Vec<[f64; 3]> = pts.iter().map(|p| p.map(|c| c + 0.7)).collect();
+        let fresh = || {
+            let mut g = GeometryConfig::plain(24, 20, 20, duct);
+            if duct == Duct::Square {
+                g.neck = squeeze_lattice::NeckKind::Finite;
+                g.neck_radius = Some(5.5);
+                g.neck_length = Some(8);
             }
+            let mut f = lattice::<T>(&g.resolve().unwrap(), &FluidConfig::default());
+            f.enable_force_field();
+            f
+        };
+        let (mut a, mut b) = (fresh(), fresh());
+        let (mut wa, mut wb) = (Window::default(), Window::default());
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        for (round, p) in [&pts, &moved].into_iter().enumerate() {
+            if round > 0 {
+                wa.clear_in(&mut a);
+                wb.clear_in(&mut b);
+            }
+            wa.fit(Kernel::Peskin4, p, a.geometry(), a.solid_mask());
+            wb.fit(Kernel::Peskin4, p, b.geometry(), b.solid_mask());
+            wa.spread(Kernel::Peskin4, p, &forces);
+            wa.add_to(&mut a);
+            pool.install(|| wb.spread_to(Kernel::Peskin4, p, &forces, &mut b));
+            let (sa, sb) = (field_state(&mut a), field_state(&mut b));
+            let case = format!("{duct:?} {lo} {precision:?} round {round}");
+            assert!(sa.0.iter().any(|&v| v != 0), "{case}: no force");
+            assert!(sa.1.iter().any(|s| s.0 < s.1), "{case}: no span");
+            assert_eq!(sa.0, sb.0, "{case}: field");
+            assert_eq!(sa.1, sb.1, "{case}: spans");
         }
+    }
+    for (duct, lo, span) in cases {
+        check::<f64>(duct, lo, span);
+        check::<f32>(duct, lo, span);
     }
 }
 
@@ -564,9 +567,9 @@ fn fused_spreading_of_a_window_fitted_elsewhere_is_serial() {
     let big = GeometryConfig::plain(12, 12, 8, Duct::Periodic)
         .resolve()
         .unwrap();
-    let small = Fluid::from_config(&small, &FluidConfig::default()).unwrap();
+    let small = lattice::<f64>(&small, &FluidConfig::default());
     let fresh = || {
-        let mut f = Fluid::from_config(&big, &FluidConfig::default()).unwrap();
+        let mut f = lattice::<f64>(&big, &FluidConfig::default());
         f.enable_force_field();
         f
     };
@@ -600,9 +603,7 @@ fn spreading_wraps_periodically_and_renormalises_at_walls() {
     w.fit(Kernel::Peskin4, &pts, fluid.geometry(), fluid.solid_mask());
     w.spread(Kernel::Peskin4, &pts, &f);
     w.add_to(&mut fluid);
-    let Fluid::F64(l) = &fluid else {
-        unreachable!()
-    };
+    let l = &fluid;
     let len = l.force_field().len() / 3;
     let total: [f64; 3] = [0, 1, 2].map(|a| l.force_field()[a * len..(a + 1) * len].iter().sum());
     for a in 0..3 {
@@ -617,13 +618,13 @@ fn spreading_wraps_periodically_and_renormalises_at_walls() {
     let geom = GeometryConfig::plain(12, 10, 10, Duct::Square)
         .resolve()
         .unwrap();
-    let mut fl = Fluid::from_config(&geom, &FluidConfig::default()).unwrap();
+    let mut fl = lattice::<f64>(&geom, &FluidConfig::default());
     fl.enable_force_field();
     let pts = [[5.0, 0.2, 4.5]];
     w.fit(Kernel::Peskin4, &pts, fl.geometry(), fl.solid_mask());
     w.spread(Kernel::Peskin4, &pts, &f);
     w.add_to(&mut fl);
-    let Fluid::F64(l) = &fl else { unreachable!() };
+    let l = &fl;
     let stride = l.force_field().len() / 3;
     for a in 0..3 {
         let sa: f64 = l.force_field()[a * stride..(a + 1) * stride].iter().sum();
@@ -643,7 +644,7 @@ fn spreading_wraps_periodically_and_renormalises_at_walls() {
     w.interpolate(Kernel::Peskin4, &pts, &mut u);
     assert!((u[0][0] - 0.01).abs() < 1e-16, "{:?}", u[0]);
     w.clear_in(&mut fl);
-    let Fluid::F64(l) = &fl else { unreachable!() };
+    let l = &fl;
     assert!(l.force_field().iter().all(|&v| v == 0.0));
 }
 
@@ -655,7 +656,7 @@ fn all_fluid_around_implies_no_solid_fraction() {
     g.neck_radius = Some(3.0);
     g.neck_length = Some(5);
     let geom = g.resolve().unwrap();
-    let fluid = Fluid::from_config(&geom, &FluidConfig::default()).unwrap();
+    let fluid = lattice::<f64>(&geom, &FluidConfig::default());
     let mut s = 11;
     let pts = cloud(&mut s, 400, 0.5, 10.5);
     let mut w = Window::default();
@@ -678,11 +679,7 @@ fn all_fluid_around_implies_no_solid_fraction() {
 #[test]
 fn fast_velocity_matches_lattice_moments() {
     // A slit with moving walls, a body force and a force field: every phase and pattern.
-    for (pattern, precision) in [
-        (Pattern::Aa, Precision::F64),
-        (Pattern::Aa, Precision::F32),
-        (Pattern::Ab, Precision::F64),
-    ] {
+    fn check<T: Real>(pattern: Pattern) {
         for duct in [Duct::Slit, Duct::Square] {
             let mut g = GeometryConfig::plain(9, 7, 8, duct);
             if duct == Duct::Slit {
@@ -696,10 +693,9 @@ fn fast_velocity_matches_lattice_moments() {
             let cfg = FluidConfig {
                 body_force: [1e-4, 0.0, 2e-5],
                 pattern,
-                precision,
                 ..FluidConfig::default()
             };
-            let mut fluid = Fluid::from_config(&geom, &cfg).unwrap();
+            let mut fluid = lattice::<T>(&geom, &cfg);
             fluid.enable_force_field();
             let mut s = 3;
             for n in 0..fluid.len() {
@@ -766,4 +762,7 @@ fn fast_velocity_matches_lattice_moments() {
             assert!((m - m2).abs() < 1e-15);
         }
     }
+    check::<f64>(Pattern::Aa);
+    check::<f32>(Pattern::Aa);
+    check::<f64>(Pattern::Ab);
 }

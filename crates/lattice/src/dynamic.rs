@@ -2,7 +2,7 @@
 
 use crate::config::{FluidConfig, Precision};
 use crate::geometry::Geometry;
-use crate::lattice::{Collision, Lattice, Pattern};
+use crate::lattice::{Collision, FieldStep, Lattice, Pattern};
 use crate::ConfigError;
 
 /// `Lattice<f64>` or `Lattice<f32>`, dispatched once per call (never per node).
@@ -105,11 +105,8 @@ impl Fluid {
     pub fn enable_force_field(&mut self) {
         delegate!(self, l => l.enable_force_field())
     }
-    pub fn set_consume_field(&mut self, on: bool) {
-        delegate!(self, l => l.set_consume_field(on))
-    }
-    pub fn set_sweep_split(&mut self, row: Option<usize>) {
-        delegate!(self, l => l.set_sweep_split(row))
+    pub fn step_with(&mut self, field_use: FieldStep) {
+        delegate!(self, l => l.step_with(field_use))
     }
     pub fn field_is_zero(&self) -> bool {
         delegate!(self, l => l.field_is_zero())

@@ -108,6 +108,31 @@ impl ForcedSpan {
     }
 }
 
+/// What one step does with the per-node force field: the contract between the lattice and
+/// whoever writes the field (the immersed-boundary coupling), stated per step in
+/// [`Lattice::step_with`]. The default keeps the field and sweeps the forced rows from one
+/// thread, which is what [`Lattice::step`] does. No choice here changes a population.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FieldStep {
+    /// Zero the field where the forced path reads it (the forced spans, which by their contract
+    /// hold every non-zero value): the field is then zero after the step
+    /// ([`Lattice::field_is_zero`]) and the writer need not clear it, only reset the spans. The
+    /// zeros are stored to lines the collision has just loaded, so they cost far less than
+    /// clearing the field apart (after the sweep its lines are cold, and on a machine whose two
+    /// cores sit on different dies they belong to the other core's cache). Only for a step
+    /// whose field and step velocity nobody reads afterwards.
+    pub consume: bool,
+    /// Split the forced rows between two threads at row `j + ny k`: the calling thread sweeps
+    /// the forced rows below it first and a second thread those from it on, each then going on
+    /// with unforced rows (and either taking over the other's remaining work at the end). A
+    /// writer that fills one half of the forced region from the same thread (as `rayon::join`
+    /// of the two halves does, the caller taking the first) then finds it in that thread's
+    /// cache, and a reader of the step velocity ([`Lattice::step_velocity`]) the same way: on
+    /// cores that share no cache, no line crosses between them. `None`, or a row outside the
+    /// forced rows, sweeps them all on the calling thread first.
+    pub split_row: Option<usize>,
+}
+
 /// The odd-step work of one row.
 #[derive(Clone, Copy, Debug)]
 struct RowWork {
@@ -449,12 +474,8 @@ pub struct Lattice<T: Real> {
     vel: AlignedVec<T>,
     /// Rows (j + ny k) whose force field may be nonzero.
     forced: Vec<ForcedSpan>,
-    /// The forced path zeroes the field where it read it (`set_consume_field`).
-    consume: bool,
     /// The field is known to be zero everywhere: no write since the last consuming step.
     field_zero: bool,
-    /// Where the second thread's share of the forced rows starts (`set_sweep_split`).
-    split_row: Option<usize>,
     params: Params<T>,
     tau: f64,
     collision: Collision,
@@ -686,9 +707,7 @@ impl<T: Real> Lattice<T> {
             force: AlignedVec::zeroed(0),
             vel: AlignedVec::zeroed(0),
             forced: Vec::new(),
-            consume: false,
             field_zero: true,
-            split_row: None,
             params: Params::new(1.0, 1.0, [0.0; 3]),
             tau,
             collision,
@@ -827,30 +846,8 @@ impl<T: Real> Lattice<T> {
     pub fn has_force_field(&self) -> bool {
         !self.force.is_empty()
     }
-    /// With `on`, every step zeroes the force field where its forced path read it (the forced
-    /// spans, which by their contract hold every non-zero value): the field is then zero after
-    /// each step ([`Lattice::field_is_zero`]) and a spreader need not clear it, only reset the
-    /// spans. The zeros are stored to lines the collision has just loaded, so they cost far
-    /// less than clearing the field apart (after the sweep its lines are cold, and on a machine
-    /// whose two cores sit on different dies they belong to the other core's cache). Off by
-    /// default: a field set once then serves every step.
-    pub fn set_consume_field(&mut self, on: bool) {
-        self.consume = on;
-    }
-    /// Splits the forced rows between two threads at row `row` (j + ny k): with a force
-    /// field, the calling thread sweeps the forced rows below `row` first and a second thread
-    /// those from `row` on, each then going on with unforced rows (and either taking over
-    /// the other's remaining work at the end). Whoever writes the field of one half of the
-    /// forced region from the same thread (as `rayon::join` of the two halves does, the caller
-    /// taking the first) then finds it in that thread's cache, and whoever reads the velocity
-    /// (`step_velocity`) the same way finds that too: on cores that share no cache, no line
-    /// crosses between them. `None` (the default), or a row outside the forced rows, sweeps
-    /// them all on the calling thread first. The order of the rows changes no value.
-    pub fn set_sweep_split(&mut self, row: Option<usize>) {
-        self.split_row = row;
-    }
     /// Whether the force field is known to be zero everywhere: enabled and not written since,
-    /// or consumed by the last step (`set_consume_field`) and not written since. Any mutable
+    /// or consumed by the last step ([`FieldStep::consume`]) and not written since. Any mutable
     /// access to the field counts as a write.
     pub fn field_is_zero(&self) -> bool {
         self.field_zero
@@ -1009,8 +1006,14 @@ impl<T: Real> Lattice<T> {
         }
     }
 
-    /// Advances one time step.
+    /// Advances one time step, keeping the force field ([`FieldStep::default`]).
     pub fn step(&mut self) {
+        self.step_with(FieldStep::default());
+    }
+
+    /// Advances one time step, doing with the force field what `field_use` says (no choice
+    /// changes a population).
+    pub fn step_with(&mut self, field_use: FieldStep) {
         let ptrs = Ptrs {
             f: self.f.as_mut_ptr(),
             g: self.g.as_mut_ptr(),
@@ -1028,7 +1031,7 @@ impl<T: Real> Lattice<T> {
             edges: &self.edges,
             forced: &self.forced,
             wall_term: &self.wall_term,
-            consume: self.consume,
+            consume: field_use.consume,
         };
         // With a forced region the sweep starts at its first row (and wraps around to row 0
         // at the end): the first thread then collides the forced rows while the force lines
@@ -1039,7 +1042,7 @@ impl<T: Real> Lattice<T> {
         // (-0.29 to +0.06 ms); the same start on an unforced lattice changes nothing.
         // Splitting the forced rows between the two threads' starts gains nothing more on its
         // own; aligned with the threads that spread the field and read the velocity
-        // (`set_sweep_split`) it keeps those lines in the cache of one thread, which counts
+        // ([`FieldStep::split_row`]) it keeps those lines in the cache of one thread, which counts
         // where the two cores share no cache (docs/simulation.md, Parallel work).
         let n_rows = self.geom.ny * self.geom.nz;
         let (first, end) = if field {
@@ -1056,7 +1059,7 @@ impl<T: Real> Lattice<T> {
         // The rows each half sweeps, in order: [first, end) the forced rows; with a split row m
         // inside them the first half takes [first, m) and then unforced rows [end, c) up to half
         // the lattice, the second [m, end), then [c, n) and [0, first).
-        let plan = match self.split_row {
+        let plan = match field_use.split_row {
             Some(m) if field && first < m && m < end => {
                 let c = (end + (n_rows / 2).saturating_sub(m - first)).min(n_rows);
                 [first, m, end, c]
@@ -1084,7 +1087,7 @@ impl<T: Real> Lattice<T> {
             let after_odd = self.pattern == Pattern::Ab || !self.time.is_multiple_of(2);
             self.interpolate_walls(after_odd as usize);
         }
-        if field && self.consume {
+        if field && field_use.consume {
             self.field_zero = true;
         }
         self.time += 1;
@@ -1275,7 +1278,7 @@ struct Sweep<'a, T> {
     /// Per row, the nodes that read the force field (empty without one).
     forced: &'a [ForcedSpan],
     wall_term: &'a [([T; Q], [T; Q])],
-    /// Whether the forced path zeroes the field where it read it ([`Lattice::set_consume_field`]).
+    /// Whether the forced path zeroes the field where it read it ([`FieldStep::consume`]).
     consume: bool,
 }
 

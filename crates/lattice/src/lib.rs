@@ -34,5 +34,5 @@ pub mod simd;
 pub use config::{ConfigError, FluidConfig, Precision};
 pub use dynamic::Fluid;
 pub use geometry::{Duct, Geometry, GeometryConfig, Neck, NeckKind, Walls};
-pub use lattice::{isa, isa_name, Collision, ForcedSpan, Isa, Lattice, Pattern, Slots};
+pub use lattice::{isa, isa_name, Collision, FieldStep, ForcedSpan, Isa, Lattice, Pattern, Slots};
 pub use real::Real;

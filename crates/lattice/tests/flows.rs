@@ -1,7 +1,18 @@
 //! The lattice against exact results: analytic flows, decay rates, conservation laws.
 
-use squeeze_lattice::{Collision, Duct, GeometryConfig, Lattice, NeckKind, Pattern, Real, Walls};
+use squeeze_lattice::{
+    Collision, Duct, FieldStep, GeometryConfig, Lattice, NeckKind, Pattern, Real, Walls,
+};
 use std::f64::consts::PI;
+
+/// Runs `work` on a fresh pool of `threads` threads.
+fn on_threads<R: Send>(threads: usize, work: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+        .install(work)
+}
 
 const TRT: Collision = Collision::Trt { lambda: 3.0 / 16.0 };
 
@@ -325,11 +336,7 @@ fn couette_flow_is_linear() {
 #[test]
 fn results_do_not_depend_on_thread_count() {
     let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        on_threads(threads, || {
             let mut lat = small_constriction(Pattern::Aa);
             lat.run(50);
             lat.raw().to_vec()
@@ -345,11 +352,7 @@ fn curved_walls_do_not_depend_on_thread_count() {
     // populations on one thread and on two, for both parities and every interpolated scheme.
     for walls in [Walls::Linear, Walls::Quadratic, Walls::Multireflection] {
         let run = |threads| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
+            on_threads(threads, || {
                 let mut cfg = GeometryConfig::constriction(64, 24, 24, 5.5, 40);
                 cfg.neck = NeckKind::Finite;
                 cfg.walls = Some(walls);
@@ -561,7 +564,7 @@ fn add_the_same_forces<T: Real>(
     }
 }
 
-/// A lattice that consumes its field (`set_consume_field`) steps exactly as one that keeps it,
+/// A lattice that consumes its field (`FieldStep::consume`) steps exactly as one that keeps it,
 /// and is left with a zero field: on mid-row spans, across the x wrap and next to the neck walls
 /// (the edge-node path), in both AA phases and A-B, f64 and f32. Writing the field again marks it
 /// non-zero; one that keeps its field keeps its values.
@@ -572,7 +575,10 @@ fn consumed_field_steps_the_same_and_is_left_zero() {
             forced_test_lattice::<T>(pattern),
             forced_test_lattice::<T>(pattern),
         );
-        eat.set_consume_field(true);
+        let consume = FieldStep {
+            consume: true,
+            ..FieldStep::default()
+        };
         let mut rnd = force_source(11);
         for step in 0..5 {
             keep.clear_force_field();
@@ -580,7 +586,7 @@ fn consumed_field_steps_the_same_and_is_left_zero() {
             assert!(eat.field_is_zero() && keep.field_is_zero());
             add_the_same_forces(&mut eat, &mut keep, &mut rnd);
             assert!(!eat.field_is_zero(), "a written field is not zero");
-            eat.step();
+            eat.step_with(consume);
             keep.step();
             assert!(
                 eat.raw() == keep.raw(),
@@ -608,7 +614,7 @@ fn consumed_field_steps_the_same_and_is_left_zero() {
     }
 }
 
-/// Splitting the forced rows between two threads (`set_sweep_split`) changes no value: split
+/// Splitting the forced rows between two threads (`FieldStep::split_row`) changes no value: split
 /// rows inside the forced rows (at a plane, mid-plane, next to the last forced row) and outside
 /// them (ignored), in both AA phases and A-B, f64 and f32, on 1, 2 and 3 threads.
 #[test]
@@ -617,21 +623,20 @@ fn a_split_sweep_steps_the_same() {
         // The forced rows run from 7 * 16 + 9 = 121 to 9 * 16 + 7 = 151.
         for split in [128, 136, 150, 10, 400] {
             for threads in [1, 2, 3] {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap();
                 let (mut cut, mut whole) = (
                     forced_test_lattice::<T>(pattern),
                     forced_test_lattice::<T>(pattern),
                 );
-                cut.set_sweep_split(Some(split));
+                let at_split = FieldStep {
+                    split_row: Some(split),
+                    ..FieldStep::default()
+                };
                 let mut rnd = force_source(5);
                 for step in 0..4 {
                     cut.clear_force_field();
                     whole.clear_force_field();
                     add_the_same_forces(&mut cut, &mut whole, &mut rnd);
-                    pool.install(|| cut.step());
+                    on_threads(threads, || cut.step_with(at_split));
                     whole.step();
                     assert!(
                         cut.raw() == whole.raw() && cut.step_velocity() == whole.step_velocity(),

@@ -23,12 +23,10 @@ fn main() {
         let (geom, fluid, c) = squeeze_sim::bench::paper_case(8.0);
         let geom = geom.resolve().unwrap();
         let mut sim = squeeze_sim::Coupled::<f64>::new(&geom, &fluid, &c).unwrap();
-        // As in a run's steps between samples.
-        sim.fluid.set_consume_field(true);
         let s = Instant::now();
         rayon::scope(|_| {
             for _ in 0..n {
-                sim.step().unwrap();
+                sim.step_unobserved().unwrap();
             }
         });
         let per = s.elapsed().as_secs_f64() / n as f64;

@@ -214,12 +214,10 @@ fn overhead_on<T: Real>(
     let mut field = lattice();
     field.enable_force_field();
     let mut sim = Coupled::<T>::new(geom, fluid, container)?;
-    // As in a run between its samples (see `run`).
-    sim.fluid.set_consume_field(true);
     bare.run(2);
     field.run(2);
     for _ in 0..2 {
-        sim.step()?;
+        sim.step_unobserved()?;
     }
     let cycles = (steps.max(2) / 2) as usize * repeats.max(1);
     sim.reset_times();
@@ -249,12 +247,12 @@ fn overhead_on<T: Real>(
                         t[1].push(s.elapsed().as_secs_f64() / 2.0);
                     }
                     2 => {
-                        sim.step()?;
-                        sim.step()?;
+                        sim.step_unobserved()?;
+                        sim.step_unobserved()?;
                         let fluid_before = sim.times.fluid;
                         let s = Instant::now();
-                        sim.step()?;
-                        sim.step()?;
+                        sim.step_unobserved()?;
+                        sim.step_unobserved()?;
                         t[2].push(s.elapsed().as_secs_f64() / 2.0);
                         t[4].push((sim.times.fluid - fluid_before) / 2.0);
                     }

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use squeeze_lattice::{FluidConfig, Geometry, Lattice, Neck, Precision, Real};
+use squeeze_lattice::{FieldStep, FluidConfig, Geometry, Lattice, Neck, Precision, Real};
 use squeeze_membrane::{frequency_for_faces, icosphere, Edge, Energies, Membrane};
 
 use crate::checkpoint::{read_checkpoint, write_checkpoint, CHECKPOINT};
@@ -290,10 +290,19 @@ impl<T: Real> Coupled<T> {
     /// on the pool's own threads, which [`with_pool_awake`] keeps from falling asleep between
     /// the phases.
     pub fn step(&mut self) -> Result<(), SimError> {
-        with_pool_awake(|| self.step_on_pool())
+        with_pool_awake(|| self.step_on_pool(false))
     }
 
-    fn step_on_pool(&mut self) -> Result<(), SimError> {
+    /// [`Coupled::step`] for a step whose fluid nobody looks at before the next one (no
+    /// sample, snapshot or velocity read): its collisions zero the force field as they read it
+    /// ([`FieldStep::consume`]), so the next step need not clear it. The capsule and the
+    /// populations move exactly as in [`Coupled::step`]; only [`Lattice::force_field`] and
+    /// [`Lattice::step_velocity`] are not left for a reader.
+    pub fn step_unobserved(&mut self) -> Result<(), SimError> {
+        with_pool_awake(|| self.step_on_pool(true))
+    }
+
+    fn step_on_pool(&mut self, consume: bool) -> Result<(), SimError> {
         let t0 = Instant::now();
         let cap = &mut self.capsule;
         // The membrane forces and the window (which depends on the positions only) are
@@ -326,10 +335,9 @@ impl<T: Real> Coupled<T> {
         self.window
             .spread_to(cap.kernel, &cap.x, &cap.f, &mut self.fluid);
         self.fitted = true;
-        let row = self.window.split_row(self.fluid.geometry());
-        self.fluid.set_sweep_split(row);
+        let split_row = self.window.split_row(self.fluid.geometry());
         let t2 = Instant::now();
-        self.fluid.step();
+        self.fluid.step_with(FieldStep { consume, split_row });
         let t3 = Instant::now();
         let step = self.fluid.time();
         // The velocity the collision used at the window's cells (Guo's velocity at time t, with
@@ -722,15 +730,19 @@ fn run_on<T: Real>(
     let start_clock = Instant::now();
     while sim.time() < rc.max_steps {
         // A step whose fluid nobody looks at afterwards lets its collisions zero the force
-        // field as they read it, so the next step need not clear it (`Lattice::
-        // set_consume_field`); before a sample, a snapshot or the last step the field stays,
+        // field as they read it, so the next step need not clear it (`Coupled::
+        // step_unobserved`); before a sample, a snapshot or the last step the field stays,
         // since the fluid velocities reported (Guo's, with half the force) use it.
         let next = sim.time() + 1;
         let observed = next.is_multiple_of(rc.sample_interval)
             || (cfg.output.vtk_interval > 0 && next.is_multiple_of(cfg.output.vtk_interval))
             || next >= rc.max_steps;
-        sim.fluid.set_consume_field(!observed);
-        if let Err(e) = sim.step() {
+        let stepped = if observed {
+            sim.step()
+        } else {
+            sim.step_unobserved()
+        };
+        if let Err(e) = stepped {
             failure = Some(e);
             break;
         }

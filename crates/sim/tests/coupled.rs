@@ -268,10 +268,9 @@ fn consuming_the_force_field_changes_no_value() {
         Coupled::<f64>::new(&geom, &cfg.fluid, c).unwrap(),
         Coupled::<f64>::new(&geom, &cfg.fluid, c).unwrap(),
     );
-    eat.fluid.set_consume_field(true);
     for step in 0..60 {
         keep.step().unwrap();
-        eat.step().unwrap();
+        eat.step_unobserved().unwrap();
         assert!(eat.fluid.field_is_zero(), "step {step}: field not consumed");
         assert_eq!(
             keep.capsule.x, eat.capsule.x,

@@ -177,7 +177,7 @@ impl Window {
         let zero = l.field_is_zero();
         let (field, forced) = l.force_field_rows_mut();
         if zero {
-            // The last step consumed the field (`Lattice::set_consume_field`): only the
+            // The last step consumed the field (`FieldStep::consume`): only the
             // spans are left to reset. The rows' field lines are asked for all the same
             // (the spreading, next, writes there, and after the sweep they are cold):
             // without it spreading took 45-53 us instead of 39-41.

@@ -14,6 +14,18 @@
 //!   nodes' contact with the wall;
 //! - [`moments`]: density and velocity of lattice nodes read from the raw populations.
 //!
+//! # The step contract with the lattice
+//! The coupling meets the lattice at three points per step, in this order, and nowhere else:
+//! 1. it writes the nodal forces into the lattice's force field and grows each row's forced span
+//!    over the cells it wrote (`Lattice::force_field_rows_mut`); every non-zero value lies in a
+//!    forced span;
+//! 2. the lattice steps with [`squeeze_lattice::FieldStep`]: whether the collision may zero the
+//!    field as it reads it (no one reads the field or the step velocity before the next
+//!    spreading) and where the forced rows split between the two threads;
+//! 3. it reads the velocity the collision used at the forced nodes (`Lattice::step_velocity`)
+//!    or, where that is not stored, the populations, located through the lattice's
+//!    `Lattice::slots` (the AA parity and the direction stride, stated by the lattice).
+//!
 //! # Walls
 //! The stencil of a node close to a wall reaches solid lattice nodes. Both interpolation and
 //! spreading then use only the stencil's fluid nodes, with the weights renormalised to sum to

@@ -82,7 +82,7 @@ impl Window {
     }
 
     /// The lattice row (j + ny k, at j = 0) of [`Window::split_plane`], for
-    /// `Lattice::set_sweep_split`; `None` for an empty window.
+    /// `FieldStep::split_row`; `None` for an empty window.
     pub fn split_row(&self, geom: &Geometry) -> Option<usize> {
         if self.is_empty() {
             return None;

@@ -53,27 +53,8 @@ enum Command {
     Units(units_cmd::UnitsArgs),
 }
 
-/// The font every plot uses, bundled so that no system font library is needed (DejaVu Sans 2.37,
-/// DejaVu Fonts licence: assets/DejaVuSans-LICENSE.txt, see THIRD-PARTY.md).
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-
-fn register_fonts() {
-    use plotters::style::{register_font, FontStyle};
-    for family in ["sans-serif", "serif", "monospace"] {
-        for style in [
-            FontStyle::Normal,
-            FontStyle::Bold,
-            FontStyle::Italic,
-            FontStyle::Oblique,
-        ] {
-            // The bundled font parses; an error here would be a corrupted build.
-            let _ = register_font(family, style, FONT);
-        }
-    }
-}
-
 fn main() {
-    register_fonts();
+    squeeze_plot::register_fonts();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(a) => run_cmd::run(a),

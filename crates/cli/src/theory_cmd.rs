@@ -1,6 +1,6 @@
 //! `squeeze theory ...`: the flags of the limiting models and the printing of their results.
 //! The models, their tables and the checks of their inputs live in the `squeeze_theory` crate;
-//! `squeeze theory figures` is in `theory_figures.rs`, its plots in `theory_plot.rs`.
+//! `squeeze theory figures` is in `theory_figures.rs`; the plots are drawn by `squeeze_plot::chart`.
 //!
 //! Quantities accept SI numbers or a number with a unit and an optional SI prefix, e.g.
 //! `--r0 1um`, `--force 2pN`, `--kappa-b 4e-19J`, `--kappa-a 1e-5J/m2`, `--l inf`
@@ -37,9 +37,7 @@ macro_rules! say {
     };
 }
 
-#[path = "theory_plot.rs"]
-mod theory_plot;
-use theory_plot::phase_plot;
+use squeeze_plot::chart::boundary_plot;
 
 #[path = "theory_figures.rs"]
 mod theory_figures;
@@ -654,7 +652,7 @@ fn phase_cmd(a: PhaseArgs) -> Result<()> {
         PhaseKind::Modulus => ("d_over_R0,critical_modulus", pts.clone(), true),
     };
     write_pairs_csv(&csv, header, &pts)?;
-    phase_plot(
+    boundary_plot(
         &png,
         &format!("{name}: pass/stuck, L = {}", fmt_len(m.l)),
         "d/R0",

@@ -1,11 +1,11 @@
 //! `squeeze theory figures`: every figure of the limiting models, PNG + CSV, into a directory.
 
-use super::theory_plot::{line_plot, line_plot_within, phase_plot, Series};
 use crate::theory_output::{
     flag_error, fmt_len, modulus_label, result_error, write_csv, write_pairs_csv,
 };
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use squeeze_plot::chart::{boundary_plot, line_plot, line_plot_within, Series};
 use squeeze_theory::barrier::barrier_table;
 use squeeze_theory::energy::energy_curve;
 use squeeze_theory::grid::{linspace, Grid};
@@ -238,7 +238,7 @@ pub fn figures_cmd(a: FiguresArgs) -> Result<()> {
             "d_over_R0,critical_force_N",
             &pts,
         )?;
-        phase_plot(
+        boundary_plot(
             &out.join(format!("{f}.png")),
             &format!(
                 "{model}: F_m vs d/R0, modulus {:e}, L = {}",
@@ -261,7 +261,7 @@ pub fn figures_cmd(a: FiguresArgs) -> Result<()> {
             "d_over_R0,critical_modulus",
             &pts,
         )?;
-        phase_plot(
+        boundary_plot(
             &out.join(format!("{f}.png")),
             &format!(
                 "{model}: {kn} vs d/R0 at F_m = {:.0} pN, L = {}",
@@ -360,7 +360,8 @@ fn vmin_figure(
         "v_min (um/s)",
         &series,
         false,
-    )
+    )?;
+    Ok(())
 }
 
 /// The model of the figures: R0 = 1 um, neck length `l`, kappa_A = `kappa_a`, kappa_B =

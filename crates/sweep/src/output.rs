@@ -3,8 +3,7 @@
 
 use std::path::Path;
 
-use plotters::prelude::*;
-use squeeze_sim::plot::COLORS;
+use squeeze_plot::phase_map::{phase_map, vmin_chart, Axes, Bracket, MapPoint, Marker, PhaseMap};
 use squeeze_theory::dynamics::{critical_force_fast, Dynamics, DEFAULT_ETA};
 use squeeze_theory::{Material, NeckGeometry, Passage, Units};
 
@@ -106,18 +105,20 @@ pub fn write_all(dir: &Path) -> Result<Vec<String>, SweepError> {
         .overlay
         .as_ref()
         .map(|o| overlay_curve(&sweep, o, &rows, &ls));
-    // Each plot drawn into a temporary file and renamed: a failure leaves no partial image.
-    let atomic = |name: &str, draw: &dyn Fn(&Path) -> Result<(), String>| {
-        squeeze_limits::fsx::write_atomic_with(&dir.join(name), |tmp| {
-            draw(tmp).map_err(std::io::Error::other)
-        })
-        .map_err(|m| SweepError::Plot(format!("{name}: {m}")))
-    };
-    atomic("phase.png", &|p| {
-        phase_png(p, &sweep, &rows, &ls, overlay.as_deref())
-    })?;
+    // Each plot is drawn into a temporary file and renamed: a failure leaves no partial image.
+    fn plot_error(name: &'static str) -> impl Fn(std::io::Error) -> SweepError {
+        move |m| SweepError::Plot(format!("{name}: {m}"))
+    }
+    phase_png(
+        &dir.join("phase.png"),
+        &sweep,
+        &rows,
+        &ls,
+        overlay.as_deref(),
+    )
+    .map_err(plot_error("phase.png"))?;
     written.push("phase.png".to_string());
-    atomic("vmin.png", &|p| vmin_png(p, &sweep, &rows))?;
+    vmin_png(&dir.join("vmin.png"), &sweep, &rows).map_err(plot_error("vmin.png"))?;
     written.push("vmin.png".to_string());
     Ok(written)
 }
@@ -282,30 +283,26 @@ pub fn overlay_curve(
     out
 }
 
-fn tick(v: f64, log: bool) -> String {
-    let v = untr(v, log);
-    let a = v.abs();
-    if a == 0.0 {
-        "0".into()
-    } else if !(1e-2..1e4).contains(&a) {
-        if log {
-            format!("{v:.1e}")
-        } else {
-            format!("{v:.2e}")
-        }
-    } else {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
+/// The plotted axes of the sweep (names, log flags, frame).
+fn plot_axes(sweep: &Sweep, rows: &[Row]) -> Axes {
+    let p = &sweep.plot;
+    let f = frame(sweep, rows);
+    Axes {
+        x_name: sweep.axes[p.x].name.clone(),
+        x_log: p.x_log,
+        y_name: p.y.map(|y| sweep.axes[y].name.clone()),
+        y_log: p.y_log,
+        frame: (f.x0, f.x1, f.y0, f.y1),
     }
 }
 
-fn viridis(t: f64) -> RGBColor {
-    let c = ViridisRGB::get_color(t.clamp(0.0, 1.0));
-    RGBColor(c.0, c.1, c.2)
-}
-
-fn e<E: std::fmt::Display>(x: E) -> String {
-    x.to_string()
+fn marker(o: Outcome) -> Marker {
+    match o {
+        Outcome::Pass => Marker::Pass,
+        Outcome::Stuck => Marker::Stuck,
+        Outcome::Unstable => Marker::Unstable,
+        Outcome::Undecided => Marker::Undecided,
+    }
 }
 
 fn phase_png(
@@ -314,229 +311,66 @@ fn phase_png(
     rows: &[Row],
     ls: &[Line],
     overlay: Option<&[(f64, f64)]>,
-) -> Result<(), String> {
+) -> std::io::Result<()> {
     let p = &sweep.plot;
-    let f = frame(sweep, rows);
-    let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
-    root.fill(&WHITE).map_err(e)?;
-    let (main, bar) = root.split_horizontally(860);
-    let vm: Vec<f64> = rows
+    let (xl, yl) = (p.x_log, p.y_log);
+    let points = rows
         .iter()
-        .filter_map(|r| r.rec.v_min)
-        .filter(|v| v.is_finite())
-        .collect();
-    let (v0, v1) = vm
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
-    let (v0, v1) = if vm.is_empty() {
-        (0.0, 1.0)
-    } else if v1 > v0 {
-        (v0, v1)
-    } else {
-        (
-            v0 - 0.5 * v0.abs().max(1e-12),
-            v1 + 0.5 * v1.abs().max(1e-12),
-        )
-    };
-    let xl = p.x_log;
-    let yl = p.y_log;
-    let ylabel = p.y.map_or(String::new(), |y| sweep.axes[y].name.clone());
-    let mut chart = ChartBuilder::on(&main)
-        .caption(
-            match &sweep.boundary {
-                Some(_) => "pass/stuck and the bisected boundary (colour: v_min)",
-                None => "pass/stuck (colour: v_min)",
-            },
-            ("sans-serif", 22),
-        )
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(f.x0..f.x1, f.y0..f.y1)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc(sweep.axes[p.x].name.as_str())
-        .y_desc(ylabel.as_str())
-        .x_label_formatter(&|v| tick(*v, xl))
-        .y_label_formatter(&|v| {
-            if p.y.is_some() {
-                tick(*v, yl)
-            } else {
-                String::new()
-            }
+        .map(|r| MapPoint {
+            x: tr(r.values[p.x], xl),
+            y: p.y.map_or(0.0, |y| tr(r.values[y], yl)),
+            marker: marker(r.rec.outcome),
+            outcome: r.rec.outcome.name(),
+            v_min: r.rec.v_min,
         })
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 17))
-        .draw()
-        .map_err(e)?;
-    let at = |r: &Row| {
-        (
-            tr(r.values[p.x], xl),
-            p.y.map_or(0.0, |y| tr(r.values[y], yl)),
-        )
-    };
-    let colour = |r: &Row| match r.rec.v_min {
-        Some(v) if v.is_finite() => viridis((v - v0) / (v1 - v0)),
-        _ => RGBColor(150, 150, 150),
-    };
-    let mut first = [true; 4];
-    for r in rows {
-        let (x, y) = at(r);
-        let c = colour(r);
-        let k = match r.rec.outcome {
-            Outcome::Pass => 0,
-            Outcome::Stuck => 1,
-            Outcome::Unstable => 2,
-            Outcome::Undecided => 3,
-        };
-        let label = first[k].then(|| r.rec.outcome.name());
-        first[k] = false;
-        let s = match r.rec.outcome {
-            Outcome::Pass => chart
-                .draw_series(std::iter::once(Circle::new((x, y), 7, c.filled())))
-                .map_err(e)?,
-            Outcome::Stuck => chart
-                .draw_series(std::iter::once(Cross::new((x, y), 7, c.stroke_width(3))))
-                .map_err(e)?,
-            Outcome::Unstable => chart
-                .draw_series(std::iter::once(TriangleMarker::new(
-                    (x, y),
-                    8,
-                    RED.filled(),
-                )))
-                .map_err(e)?,
-            Outcome::Undecided => chart
-                .draw_series(std::iter::once(
-                    EmptyElement::at((x, y))
-                        + Rectangle::new(
-                            [(-6, -6), (6, 6)],
-                            ShapeStyle::from(&BLACK).stroke_width(2),
-                        ),
-                ))
-                .map_err(e)?,
-        };
-        if let Some(l) = label {
-            let legend_c: RGBColor = match r.rec.outcome {
-                Outcome::Unstable => RED,
-                Outcome::Undecided => BLACK,
-                _ => RGBColor(60, 60, 60),
+        .collect();
+    let boundary = match (&sweep.boundary, p.y) {
+        (Some(b), Some(_)) => {
+            let pt = |outer: f64, v: f64| {
+                if p.x == b.bisect {
+                    (tr(v, xl), tr(outer, yl))
+                } else {
+                    (tr(outer, xl), tr(v, yl))
+                }
             };
-            let kind = k;
-            s.label(l)
-                .legend(move |(px, py)| -> DynElement<BitMapBackend, (i32, i32)> {
-                    match kind {
-                        0 => Circle::new((px + 10, py), 5, legend_c.filled()).into_dyn(),
-                        1 => Cross::new((px + 10, py), 5, legend_c.stroke_width(3)).into_dyn(),
-                        2 => TriangleMarker::new((px + 10, py), 6, legend_c.filled()).into_dyn(),
-                        _ => {
-                            Rectangle::new([(px + 6, py - 4), (px + 14, py + 4)], legend_c.filled())
-                                .into_dyn()
-                        }
-                    }
-                });
+            let mut done: Vec<&Line> = ls.iter().filter(|l| l.status == LineStatus::Done).collect();
+            done.sort_by(|a, c| a.outer.total_cmp(&c.outer));
+            Some(
+                done.iter()
+                    .map(|l| Bracket {
+                        critical: pt(l.outer, l.critical.expect("done")),
+                        stuck: pt(l.outer, l.stuck.expect("done")),
+                        pass: pt(l.outer, l.pass.expect("done")),
+                    })
+                    .collect(),
+            )
         }
-    }
-    if let (Some(b), Some(_)) = (&sweep.boundary, p.y) {
-        let pt = |outer: f64, v: f64| {
-            if p.x == b.bisect {
-                (tr(v, xl), tr(outer, yl))
-            } else {
-                (tr(outer, xl), tr(v, yl))
-            }
-        };
-        let mut done: Vec<&Line> = ls.iter().filter(|l| l.status == LineStatus::Done).collect();
-        done.sort_by(|a, c| a.outer.total_cmp(&c.outer));
-        let curve: Vec<(f64, f64)> = done
-            .iter()
-            .map(|l| pt(l.outer, l.critical.expect("done")))
-            .collect();
-        let blue = RGBColor(31, 119, 180);
-        chart
-            .draw_series(LineSeries::new(curve.clone(), blue.stroke_width(2)))
-            .map_err(e)?
-            .label("bisected boundary")
-            .legend(move |(px, py)| {
-                PathElement::new(vec![(px, py), (px + 20, py)], blue.stroke_width(2))
-            });
-        for l in &done {
-            let (s, q) = (l.stuck.expect("done"), l.pass.expect("done"));
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![pt(l.outer, s), pt(l.outer, q)],
-                    blue.stroke_width(4),
-                )))
-                .map_err(e)?;
-        }
-    }
-    if let Some(ov) = overlay {
-        if !ov.is_empty() {
-            let c = RGBColor(214, 39, 40);
-            chart
-                .draw_series(DashedLineSeries::new(
-                    ov.iter().copied(),
-                    8,
-                    5,
-                    c.stroke_width(2),
-                ))
-                .map_err(e)?
-                .label("limiting model (overdamped F*)")
-                .legend(move |(px, py)| {
-                    PathElement::new(vec![(px, py), (px + 20, py)], c.stroke_width(2))
-                });
-        }
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(e)?;
-    // Colour bar of v_min.
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(50)
-        .margin_bottom(57)
-        .margin_right(6)
-        .margin_left(10)
-        .right_y_label_area_size(70)
-        .caption("v_min", ("sans-serif", 15))
-        .build_cartesian_2d(0.0..1.0, v0..v1)
-        .map_err(e)?;
-    cb.configure_mesh()
-        .disable_x_mesh()
-        .disable_x_axis()
-        .y_labels(6)
-        .y_label_formatter(&|v| format!("{v:.1e}"))
-        .label_style(("sans-serif", 12))
-        .draw()
-        .map_err(e)?;
-    let n = 100;
-    cb.draw_series((0..n).map(|i| {
-        let a = v0 + (v1 - v0) * i as f64 / n as f64;
-        let b = v0 + (v1 - v0) * (i + 1) as f64 / n as f64;
-        Rectangle::new(
-            [(0.0, a), (1.0, b)],
-            viridis((i as f64 + 0.5) / n as f64).filled(),
-        )
-    }))
-    .map_err(e)?;
-    root.present().map_err(e)?;
-    Ok(())
+        _ => None,
+    };
+    let map = PhaseMap {
+        caption: match &sweep.boundary {
+            Some(_) => "pass/stuck and the bisected boundary (colour: v_min)",
+            None => "pass/stuck (colour: v_min)",
+        },
+        axes: plot_axes(sweep, rows),
+        points,
+        boundary,
+        model: overlay.map(|o| ("limiting model (overdamped F*)", o)),
+    };
+    phase_map(path, &map)
 }
 
-fn vmin_png(path: &Path, sweep: &Sweep, rows: &[Row]) -> Result<(), String> {
+fn vmin_png(path: &Path, sweep: &Sweep, rows: &[Row]) -> std::io::Result<()> {
     let p = &sweep.plot;
     let xl = p.x_log;
-    // Series: one per value of the y axis (or one).
+    // Curves: one per value of the y axis (or one).
     let mut keys: Vec<f64> = rows
         .iter()
         .map(|r| p.y.map_or(0.0, |y| r.values[y]))
         .collect();
     keys.sort_by(|a, b| a.total_cmp(b));
     keys.dedup();
-    let series: Vec<(f64, Vec<(f64, f64)>)> = keys
+    let curves: Vec<(String, Vec<(f64, f64)>)> = keys
         .iter()
         .map(|&k| {
             let mut pts: Vec<(f64, f64)> = rows
@@ -550,72 +384,13 @@ fn vmin_png(path: &Path, sweep: &Sweep, rows: &[Row]) -> Result<(), String> {
                 })
                 .collect();
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            (k, pts)
+            let name = match p.y {
+                Some(y) => format!("{} = {}", sweep.axes[y].name, squeeze_theory::fmt_num(k)),
+                None => "v_min".to_string(),
+            };
+            (name, pts)
         })
         .filter(|(_, pts)| !pts.is_empty())
         .collect();
-    let f = frame(sweep, rows);
-    let all: Vec<f64> = series
-        .iter()
-        .flat_map(|(_, s)| s.iter().map(|q| q.1))
-        .collect();
-    let (y0, y1) = all
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
-    let (y0, y1) = if all.is_empty() {
-        (0.0, 1.0)
-    } else {
-        let pad = 0.08 * (y1 - y0).max(y1.abs() * 0.05).max(1e-12);
-        ((y0 - pad).min(0.0), y1 + pad)
-    };
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(e)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "v_min of the passing runs (smallest centre-of-mass speed in the neck)",
-            ("sans-serif", 20),
-        )
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(85)
-        .build_cartesian_2d(f.x0..f.x1, y0..y1)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc(sweep.axes[p.x].name.as_str())
-        .y_desc("v_min (lattice units)")
-        .x_label_formatter(&|v| tick(*v, xl))
-        .y_label_formatter(&|v| format!("{v:.2e}"))
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .draw()
-        .map_err(e)?;
-    for (i, (k, pts)) in series.iter().enumerate() {
-        let c = COLORS[i % COLORS.len()];
-        let name = match p.y {
-            Some(y) => format!("{} = {}", sweep.axes[y].name, squeeze_theory::fmt_num(*k)),
-            None => "v_min".to_string(),
-        };
-        chart
-            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-            .map_err(e)?
-            .label(name)
-            .legend(move |(px, py)| {
-                PathElement::new(vec![(px, py), (px + 20, py)], c.stroke_width(2))
-            });
-        chart
-            .draw_series(pts.iter().map(|&q| Circle::new(q, 4, c.filled())))
-            .map_err(e)?;
-    }
-    if !series.is_empty() {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(e)?;
-    }
-    root.present().map_err(e)?;
-    Ok(())
+    vmin_chart(path, &plot_axes(sweep, rows), &curves)
 }

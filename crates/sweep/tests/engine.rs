@@ -274,12 +274,7 @@ fn boundary_reuses_finished_grid_points_and_handles_no_boundary() {
 
 #[test]
 fn outputs_from_points_alone() {
-    use plotters::style::{register_font, FontStyle};
-    let _ = register_font(
-        "sans-serif",
-        FontStyle::Normal,
-        include_bytes!("../../cli/assets/DejaVuSans.ttf"),
-    );
+    squeeze_plot::register_fonts();
     let text = format!(
         "mode = \"boundary\"\n{BASE}\n[boundary]\naxis = \"F\"\nrel_tol = 0.1\n\
          [overlay]\nforce = \"blocked\"\n\

@@ -1,34 +1,21 @@
-//! PNG plots of the limiting models (plotters, bitmap backend).
+//! Curves of the limiting models (energy, barrier, v_min, trajectories) and their pass/stuck
+//! boundaries.
 //!
 //! Logarithmic axes are drawn as `log10(y)` on a linear axis with tick labels `10^v`, which gives
 //! labelled ticks however few decades the data span.
 
-use anyhow::{anyhow, Result};
-use plotters::prelude::*;
-use squeeze_sim::plot::COLORS;
+use std::io;
 use std::path::Path;
+
+use plotters::prelude::*;
+
+use crate::style::{tick, COLORS};
+use crate::{e, write_png};
 
 /// One named curve.
 pub struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
-}
-
-/// Tick labels: plain for moderate magnitudes, scientific otherwise (J, N, m/s are tiny in SI).
-fn tick(v: f64) -> String {
-    let a = v.abs();
-    if a == 0.0 {
-        "0".into()
-    } else if !(1e-2..1e4).contains(&a) {
-        format!("{v:.2e}")
-    } else {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    }
-}
-
-fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
-    anyhow!("plot: {e}")
 }
 
 /// Points in plot coordinates (`log10 y` for a log axis), dropping what cannot be drawn.
@@ -70,7 +57,7 @@ fn bounds(series: &[Vec<(f64, f64)>], log_y: bool) -> (f64, f64, f64, f64) {
     }
 }
 
-/// Line plot of several series, optional logarithmic y axis.
+/// Line plot of several series, optional logarithmic y axis. Written atomically.
 pub fn line_plot(
     path: &Path,
     title: &str,
@@ -78,7 +65,7 @@ pub fn line_plot(
     ylabel: &str,
     series: &[Series],
     log_y: bool,
-) -> Result<()> {
+) -> io::Result<()> {
     line_plot_within(path, title, xlabel, ylabel, series, log_y, None)
 }
 
@@ -92,19 +79,10 @@ pub fn line_plot_within(
     series: &[Series],
     log_y: bool,
     window: Option<(f64, f64, f64, f64)>,
-) -> Result<()> {
-    atomic(path, |tmp| {
+) -> io::Result<()> {
+    write_png(path, |tmp| {
         draw_line_plot(tmp, title, xlabel, ylabel, series, log_y, window)
     })
-}
-
-/// Draws into a temporary file next to `path` and renames it: a failure leaves no partial
-/// image.
-fn atomic(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    squeeze_limits::fsx::write_atomic_with(path, |tmp| {
-        draw(tmp).map_err(|e| std::io::Error::other(format!("{e:#}")))
-    })
-    .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))
 }
 
 fn draw_line_plot(
@@ -115,7 +93,7 @@ fn draw_line_plot(
     series: &[Series],
     log_y: bool,
     window: Option<(f64, f64, f64, f64)>,
-) -> Result<()> {
+) -> Result<(), String> {
     let curves: Vec<Vec<(f64, f64)>> = series
         .iter()
         .map(|s| match window {
@@ -131,14 +109,14 @@ fn draw_line_plot(
         .collect();
     let (x0, x1, y0, y1) = window.unwrap_or_else(|| bounds(&curves, log_y));
     let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
+    root.fill(&WHITE).map_err(e)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(80)
         .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
+        .map_err(e)?;
     let yfmt = |v: &f64| {
         if log_y && window.is_none() {
             tick(10f64.powf(*v))
@@ -153,12 +131,12 @@ fn draw_line_plot(
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&yfmt)
         .draw()
-        .map_err(err)?;
+        .map_err(e)?;
     for (i, (s, pts)) in series.iter().zip(curves).enumerate() {
         let c = COLORS[i % COLORS.len()];
         chart
             .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-            .map_err(err)?
+            .map_err(e)?
             .label(s.name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
@@ -169,14 +147,14 @@ fn draw_line_plot(
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperRight)
             .draw()
-            .map_err(err)?;
+            .map_err(e)?;
     }
-    root.present().map_err(err)?;
+    root.present().map_err(e)?;
     Ok(())
 }
 
-/// Pass/stuck diagram: the boundary curve with the stuck side shaded.
-pub fn phase_plot(
+/// Pass/stuck diagram: the boundary curve with the stuck side shaded. Written atomically.
+pub fn boundary_plot(
     path: &Path,
     title: &str,
     xlabel: &str,
@@ -184,13 +162,13 @@ pub fn phase_plot(
     boundary: &[(f64, f64)],
     stuck_above: bool,
     log_y: bool,
-) -> Result<()> {
-    atomic(path, |tmp| {
-        draw_phase_plot(tmp, title, xlabel, ylabel, boundary, stuck_above, log_y)
+) -> io::Result<()> {
+    write_png(path, |tmp| {
+        draw_boundary_plot(tmp, title, xlabel, ylabel, boundary, stuck_above, log_y)
     })
 }
 
-fn draw_phase_plot(
+fn draw_boundary_plot(
     path: &Path,
     title: &str,
     xlabel: &str,
@@ -198,18 +176,18 @@ fn draw_phase_plot(
     boundary: &[(f64, f64)],
     stuck_above: bool,
     log_y: bool,
-) -> Result<()> {
+) -> Result<(), String> {
     let pts = to_plot(boundary, log_y);
     let (x0, x1, y0, y1) = bounds(std::slice::from_ref(&pts), log_y);
     let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
+    root.fill(&WHITE).map_err(e)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(80)
         .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
+        .map_err(e)?;
     let yfmt = |v: &f64| {
         if log_y {
             tick(10f64.powf(*v))
@@ -224,7 +202,7 @@ fn draw_phase_plot(
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&yfmt)
         .draw()
-        .map_err(err)?;
+        .map_err(e)?;
     // Shade the stuck side with a polygon between the boundary and the plot edge.
     let edge = if stuck_above { y1 } else { y0 };
     if let (Some(&(xa, _)), Some(&(xb, _))) = (pts.first(), pts.last()) {
@@ -236,16 +214,16 @@ fn draw_phase_plot(
                 poly,
                 RGBColor(214, 39, 40).mix(0.25).filled(),
             )))
-            .map_err(err)?;
+            .map_err(e)?;
     }
     chart
         .draw_series(LineSeries::new(pts.clone(), BLACK.stroke_width(2)))
-        .map_err(err)?
+        .map_err(e)?
         .label("boundary (root search)")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
     chart
         .draw_series(pts.iter().map(|&p| Circle::new(p, 3, BLACK.filled())))
-        .map_err(err)?;
+        .map_err(e)?;
     let (ys, yp) = if stuck_above { (0.8, 0.2) } else { (0.2, 0.8) };
     let at = |f: f64| y0 + (y1 - y0) * f;
     let font = ("sans-serif", 22).into_font();
@@ -255,20 +233,20 @@ fn draw_phase_plot(
             (x0 + 0.15 * (x1 - x0), at(ys)),
             font.clone(),
         )))
-        .map_err(err)?;
+        .map_err(e)?;
     chart
         .draw_series(std::iter::once(Text::new(
             "pass",
             (x0 + 0.75 * (x1 - x0), at(yp)),
             font,
         )))
-        .map_err(err)?;
+        .map_err(e)?;
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()
-        .map_err(err)?;
-    root.present().map_err(err)?;
+        .map_err(e)?;
+    root.present().map_err(e)?;
     Ok(())
 }

@@ -7,6 +7,8 @@
 use std::io;
 use std::path::Path;
 
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::style::{tick, COLORS};
@@ -85,6 +87,43 @@ pub fn line_plot_within(
     })
 }
 
+/// The figure's white ground, title, frame and labelled axes; the y tick labels are `10^v` when
+/// `log_y` (the plot coordinate is `log10 y`).
+fn axes<'a, 'b>(
+    root: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    (title, xlabel, ylabel): (&str, &str, &str),
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+    log_y: bool,
+) -> Result<Chart<'a, 'b>, String> {
+    root.fill(&WHITE).map_err(e)?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(e)?;
+    let yfmt = |v: &f64| {
+        if log_y {
+            tick(10f64.powf(*v))
+        } else {
+            tick(*v)
+        }
+    };
+    chart
+        .configure_mesh()
+        .x_desc(xlabel)
+        .y_desc(ylabel)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&yfmt)
+        .draw()
+        .map_err(e)?;
+    Ok(chart)
+}
+
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 fn draw_line_plot(
     path: &Path,
     title: &str,
@@ -109,29 +148,8 @@ fn draw_line_plot(
         .collect();
     let (x0, x1, y0, y1) = window.unwrap_or_else(|| bounds(&curves, log_y));
     let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(e)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(e)?;
-    let yfmt = |v: &f64| {
-        if log_y && window.is_none() {
-            tick(10f64.powf(*v))
-        } else {
-            tick(*v)
-        }
-    };
-    chart
-        .configure_mesh()
-        .x_desc(xlabel)
-        .y_desc(ylabel)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&yfmt)
-        .draw()
-        .map_err(e)?;
+    let labels = (title, xlabel, ylabel);
+    let mut chart = axes(&root, labels, (x0, x1, y0, y1), log_y && window.is_none())?;
     for (i, (s, pts)) in series.iter().zip(curves).enumerate() {
         let c = COLORS[i % COLORS.len()];
         chart
@@ -180,29 +198,8 @@ fn draw_boundary_plot(
     let pts = to_plot(boundary, log_y);
     let (x0, x1, y0, y1) = bounds(std::slice::from_ref(&pts), log_y);
     let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(e)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(e)?;
-    let yfmt = |v: &f64| {
-        if log_y {
-            tick(10f64.powf(*v))
-        } else {
-            tick(*v)
-        }
-    };
-    chart
-        .configure_mesh()
-        .x_desc(xlabel)
-        .y_desc(ylabel)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&yfmt)
-        .draw()
-        .map_err(e)?;
+    let labels = (title, xlabel, ylabel);
+    let mut chart = axes(&root, labels, (x0, x1, y0, y1), log_y)?;
     // Shade the stuck side with a polygon between the boundary and the plot edge.
     let edge = if stuck_above { y1 } else { y0 };
     if let (Some(&(xa, _)), Some(&(xb, _))) = (pts.first(), pts.last()) {

@@ -250,6 +250,117 @@ fn init_shear(l: &mut Lattice<f64>, gamma: f64, zc: f64) {
     l.initialise(|_, _, k| (1.0, [gamma * (k as f64 - zc), 0.0, 0.0]));
 }
 
+/// Result of [`inflated_capsule_at_rest`]: volumes of the capsule and how they relax.
+#[derive(Clone, Debug, Serialize)]
+pub struct InflatedResult {
+    /// The reference (unstressed) volume V0.
+    pub reference: f64,
+    /// The volume the capsule starts from, inflated.
+    pub start: f64,
+    /// The volume at the end of the run.
+    pub end: f64,
+    /// The share of the inflation that the compressed interior alone would hold, `(V_c - V0) /
+    /// (V_start - V0)`, where `V_c` balances the membrane's `dE/dV` against the interior's
+    /// compression `c_s^2 (rho_in - rho_out)` with no fluid crossing the membrane.
+    pub held_by_compression: f64,
+    /// (step, share of the inflation kept, `(V - V0) / (V_start - V0)`) every steps/20.
+    pub history: Vec<(u64, f64)>,
+    /// The rate (per step) at which the share kept decays, fitted to `ln` of its samples in
+    /// the second half of the run.
+    pub leak_rate: f64,
+}
+
+/// A capsule at rest in a periodic box of side `l` (fluid of uniform density 1, relaxation time
+/// `tau`), its mesh inflated at the start by the linear factor `stretch` about its centroid, so
+/// that its membrane is under tension and its volume above the penalty's V0. Two things follow.
+/// Within a few hundred steps the interior is compressed until it balances the membrane: a
+/// lattice Boltzmann fluid is weakly compressible (pressure `c_s^2 rho`), and the balance
+/// `dE/dV = c_s^2 (rho_in - rho_out)`, with `E` the membrane's whole energy along a uniform
+/// scaling, `rho_in = V_start / V` and `rho_out = (N - V_start) / (N - V)` (N fluid nodes), gives
+/// [`InflatedResult::held_by_compression`]. Then the pressure jump drives fluid through the
+/// immersed boundary, whose smoothed forces and interpolated velocities make it permeable, and
+/// the capsule relaxes towards V0 at [`InflatedResult::leak_rate`].
+pub fn inflated_capsule_at_rest(
+    container: &ContainerConfig,
+    tau: f64,
+    l: usize,
+    stretch: f64,
+    steps: u64,
+) -> Result<InflatedResult, SimError> {
+    let geom = GeometryConfig::plain(l, l, l, Duct::Periodic).resolve()?;
+    let fluid = FluidConfig {
+        tau,
+        ..FluidConfig::default()
+    };
+    let mut sim = Coupled::<f64>::new(&geom, &fluid, container)?;
+    let membrane = &sim.capsule.membrane;
+    let reference = membrane.reference_volume();
+    let (_, centre, _) = volume_moments(&sim.capsule.x, membrane.faces());
+    let base = sim.capsule.x.clone();
+    let scaled = |s: f64| -> Vec<[f64; 3]> {
+        base.iter()
+            .map(|p| [0, 1, 2].map(|a| centre[a] + s * (p[a] - centre[a])))
+            .collect()
+    };
+    // The membrane's energy and volume along the uniform scaling.
+    let mut work = vec![[0.0; 3]; base.len()];
+    let mut at = |s: f64| {
+        let e = membrane.forces(&scaled(s), &mut work);
+        (e.total, e.mesh_volume)
+    };
+    let start = at(stretch).1;
+    let n = sim.fluid.n_fluid() as f64;
+    let cs2 = 1.0 / 3.0;
+    // Bisection on the scale between 1 (the reference) and `stretch` (the start): the
+    // membrane's pull falls and the compressed interior's push grows as the capsule shrinks.
+    let (mut lo, mut hi) = (1.0, stretch);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        let h = 1e-5;
+        let ((ea, va), (eb, vb), (_, v)) = (at(mid - h), at(mid + h), at(mid));
+        let pull = (eb - ea) / (vb - va);
+        if pull > cs2 * (start / v - (n - start) / (n - v)) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let compressed = at(0.5 * (lo + hi)).1;
+    sim.capsule.x = scaled(stretch);
+    let kept = |v: f64| (v - reference) / (start - reference);
+    let mut history = Vec::new();
+    let mut end = start;
+    for k in 0..steps {
+        sim.step()?;
+        if (k + 1) % (steps / 20).max(1) == 0 {
+            end = sim.capsule.membrane.volume(&sim.capsule.x);
+            history.push((k + 1, kept(end)));
+        }
+    }
+    // Least-squares slope of ln(kept) against the step over the second half.
+    let late: Vec<(f64, f64)> = history
+        .iter()
+        .filter(|&&(k, v)| k > steps / 2 && v > 0.0)
+        .map(|&(k, v)| (k as f64, v.ln()))
+        .collect();
+    let m = late.len() as f64;
+    let (sx, sy) = late
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &(x, y)| (a + x, b + y));
+    let (mx, my) = (sx / m, sy / m);
+    let (sxy, sxx) = late.iter().fold((0.0, 0.0), |(a, b), &(x, y)| {
+        (a + (x - mx) * (y - my), b + (x - mx) * (x - mx))
+    });
+    Ok(InflatedResult {
+        reference,
+        start,
+        end,
+        held_by_compression: kept(compressed),
+        history,
+        leak_rate: -sxy / sxx,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

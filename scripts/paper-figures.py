@@ -35,7 +35,8 @@ out = runs_dir
 runs = []
 for name in sorted(os.listdir(runs_dir)):
     p = os.path.join(runs_dir, name, "summary.json")
-    if not os.path.isfile(p) or name.endswith("_held") or "grid53" in name:
+    # Variants (a held run, another grid, another kappa_V) are not points of the figures.
+    if not os.path.isfile(p) or name.endswith("_held") or "grid53" in name or "kappa_v" in name:
         continue
     s = json.load(open(p))
     rows = list(csv.DictReader(open(os.path.join(runs_dir, name, "timeseries.csv"))))

@@ -4,7 +4,7 @@
 use clap::{Args, Subcommand, ValueEnum};
 use serde::Serialize;
 use squeeze_lattice::bench::{bench_lattice, time_lattice, KernelSample, Triad};
-use squeeze_lattice::{isa_name, Duct, Geometry, GeometryConfig, Pattern, Precision};
+use squeeze_lattice::{isa_name, Duct, Geometry, GeometryConfig, Layout, Pattern, Precision};
 
 #[derive(Args)]
 pub struct BenchArgs {
@@ -72,6 +72,13 @@ pub enum Pat {
     Ab,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Lay {
+    Auto,
+    Dense,
+    Compact,
+}
+
 #[derive(Args)]
 pub struct LatticeBench {
     /// Domain size NXxNYxNZ.
@@ -90,6 +97,9 @@ pub struct LatticeBench {
     /// Streaming pattern.
     #[arg(long, value_enum, default_value = "aa")]
     pub pattern: Pat,
+    /// Population layout (auto: compact where the geometry leaves many nodes solid).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub layout: Lay,
     /// Samples, alternating kernel and triad; the median is reported.
     #[arg(long, default_value_t = 5)]
     pub samples: usize,
@@ -103,6 +113,10 @@ struct Report {
     geometry: BenchGeometry,
     precision: &'static str,
     pattern: &'static str,
+    /// The population layout that ran.
+    layout: &'static str,
+    /// Nodes stored per node of the box.
+    stored_fraction: f64,
     isa: &'static str,
     threads: usize,
     fluid_nodes: usize,
@@ -167,14 +181,21 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         let mut triad = Triad::new(1 << 25);
         let mut ks: Vec<KernelSample> = Vec::new();
         let mut ts = Vec::new();
-        let (fluid_nodes, len, edge_nodes);
+        let layout = match b.layout {
+            Lay::Auto => Layout::Auto,
+            Lay::Dense => Layout::Dense,
+            Lay::Compact => Layout::Compact,
+        };
+        let (fluid_nodes, len, edge_nodes, compact, stored);
         macro_rules! sample {
             ($t:ty) => {{
-                let mut lat = bench_lattice::<$t>(&geom, pattern);
+                let mut lat = bench_lattice::<$t>(&geom, pattern, layout);
                 lat.run(10);
                 fluid_nodes = lat.n_fluid();
                 edge_nodes = lat.n_edge();
                 len = lat.len();
+                compact = lat.node_map().is_compact();
+                stored = lat.node_map().len();
                 for _ in 0..b.samples {
                     ks.push(time_lattice(&mut lat, b.steps));
                     ts.push(triad.run());
@@ -205,6 +226,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 Pattern::Aa => "aa",
                 Pattern::Ab => "ab",
             },
+            layout: if compact { "compact" } else { "dense" },
+            stored_fraction: stored as f64 / len as f64,
             isa: isa_name(),
             threads: rayon::current_num_threads(),
             fluid_nodes,
@@ -223,9 +246,9 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             outln!("{}", serde_json::to_string(&r)?);
         } else {
             outln!(
-                "{}x{}x{} {} {} {} ({} threads, {}): {:.1} MLUPS (median of {}), {} B/update -> {:.1} GB/s; triad {:.1} GB/s; ratio {:.2}; fluid fraction {:.3}, edge fraction {:.3}",
+                "{}x{}x{} {} {} {} {} layout ({} threads, {}): {:.1} MLUPS (median of {}), {} B/update -> {:.1} GB/s; triad {:.1} GB/s; ratio {:.2}; fluid fraction {:.3}, edge fraction {:.3}",
                 size[0], size[1], size[2], r.pattern, r.precision, match b.geometry { BenchGeometry::Periodic => "periodic", BenchGeometry::Duct => "duct", BenchGeometry::Constriction => "constriction" },
-                r.threads, r.isa, mlups, b.samples, bytes, kernel_gbs, triad_gbs, r.kernel_over_triad, r.fluid_fraction, edge_nodes as f64 / fluid_nodes as f64
+                r.layout, r.threads, r.isa, mlups, b.samples, bytes, kernel_gbs, triad_gbs, r.kernel_over_triad, r.fluid_fraction, edge_nodes as f64 / fluid_nodes as f64
             );
         }
         Ok(())

@@ -1,14 +1,15 @@
 //! Times even and odd AA steps separately (a kernel diagnostic; the benchmark proper is
 //! `squeeze bench lattice`).
 //!
-//! `cargo run --release -p squeeze-lattice --example steps -- [f64|f32] [NXxNYxNZ] [GEOMETRY]`
-//! with GEOMETRY `periodic` (default), `duct`, `constriction` (the paper's neck, interpolated
-//! walls) or `staircase` (the same neck with halfway bounce-back).
+//! `cargo run --release -p squeeze-lattice --example steps -- [f64|f32] [NXxNYxNZ] [GEOMETRY]
+//! [LAYOUT]` with GEOMETRY `periodic` (default), `duct`, `constriction` (the paper's neck,
+//! interpolated walls) or `staircase` (the same neck with halfway bounce-back), LAYOUT `auto`
+//! (default), `dense` or `compact`.
 use squeeze_lattice::bench::bench_lattice;
-use squeeze_lattice::{Duct, GeometryConfig, Lattice, Pattern, Real, Walls};
+use squeeze_lattice::{Duct, GeometryConfig, Lattice, Layout, Pattern, Real, Walls};
 use std::time::Instant;
 
-fn go<T: Real>(nx: usize, ny: usize, nz: usize, geometry: &str) {
+fn go<T: Real>(nx: usize, ny: usize, nz: usize, geometry: &str, layout: Layout) {
     let mut cfg = match geometry {
         "duct" => GeometryConfig::plain(nx, ny, nz, Duct::Square),
         "constriction" | "staircase" => {
@@ -21,7 +22,7 @@ fn go<T: Real>(nx: usize, ny: usize, nz: usize, geometry: &str) {
         cfg.walls = Some(Walls::Staircase);
     }
     let geom = cfg.resolve().expect("a valid geometry");
-    let mut lat: Lattice<T> = bench_lattice(&geom, Pattern::Aa);
+    let mut lat: Lattice<T> = bench_lattice(&geom, Pattern::Aa, layout);
     lat.run(4);
     let (mut even, mut odd) = (Vec::new(), Vec::new());
     for _ in 0..60 {
@@ -38,7 +39,12 @@ fn go<T: Real>(nx: usize, ny: usize, nz: usize, geometry: &str) {
     let (e, o) = (median(&mut even), median(&mut odd));
     let n = lat.n_fluid() as f64;
     println!(
-        "{nx}x{ny}x{nz} {geometry} {}: even steps {:.0} MLUPS ({:.2} ms), odd steps {:.0} MLUPS ({:.2} ms) (medians of 60), fluid nodes {}, edge nodes {}, curved links {}",
+        "{nx}x{ny}x{nz} {geometry} ({} layout) {}: even steps {:.0} MLUPS ({:.2} ms), odd steps {:.0} MLUPS ({:.2} ms) (medians of 60), fluid nodes {}, edge nodes {}, curved links {}",
+        if lat.node_map().is_compact() {
+            "compact"
+        } else {
+            "dense"
+        },
         std::any::type_name::<T>(),
         n / e / 1e6,
         e * 1e3,
@@ -61,8 +67,13 @@ fn main() {
         std::process::exit(2);
     };
     let geometry = args.get(3).map(String::as_str).unwrap_or("periodic");
+    let layout = match args.get(4).map(String::as_str).unwrap_or("auto") {
+        "dense" => Layout::Dense,
+        "compact" => Layout::Compact,
+        _ => Layout::Auto,
+    };
     match args.get(1).map(String::as_str).unwrap_or("f64") {
-        "f32" => go::<f32>(x, y, z, geometry),
-        _ => go::<f64>(x, y, z, geometry),
+        "f32" => go::<f32>(x, y, z, geometry, layout),
+        _ => go::<f64>(x, y, z, geometry, layout),
     }
 }

@@ -9,6 +9,7 @@ use rayon::prelude::*;
 
 use crate::geometry::Geometry;
 use crate::lattice::{Collision, Lattice, Pattern};
+use crate::layout::Layout;
 use crate::real::Real;
 
 /// One timed run of the lattice.
@@ -39,13 +40,14 @@ pub fn time_lattice<T: Real>(lat: &mut Lattice<T>, steps: u64) -> KernelSample {
 }
 
 /// A lattice for benchmarking (TRT, tau = 0.8, small body force).
-pub fn bench_lattice<T: Real>(geom: &Geometry, pattern: Pattern) -> Lattice<T> {
-    Lattice::new(
+pub fn bench_lattice<T: Real>(geom: &Geometry, pattern: Pattern, layout: Layout) -> Lattice<T> {
+    Lattice::with_layout(
         geom,
         0.8,
         Collision::Trt { lambda: 3.0 / 16.0 },
         [1e-6, 0.0, 0.0],
         pattern,
+        layout,
     )
 }
 

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::lattice::{Collision, Pattern};
+use crate::layout::Layout;
 
 /// A config value out of range: names the key and what is allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -60,6 +61,11 @@ pub struct FluidConfig {
     pub precision: Precision,
     #[serde(default = "default_pattern")]
     pub pattern: Pattern,
+    /// Population layout: `auto` (compact where the geometry leaves many nodes solid), `dense`
+    /// or `compact`; no choice changes a value (see [`crate::layout`]). Not written when
+    /// `auto`, so configs and their hashes read as before the key existed.
+    #[serde(default, skip_serializing_if = "Layout::is_auto")]
+    pub layout: Layout,
 }
 
 fn default_tau() -> f64 {
@@ -81,6 +87,7 @@ impl Default for FluidConfig {
             body_force: [0.0; 3],
             precision: Precision::F64,
             pattern: Pattern::Aa,
+            layout: Layout::Auto,
         }
     }
 }

@@ -3,6 +3,7 @@
 use crate::config::{FluidConfig, Precision};
 use crate::geometry::Geometry;
 use crate::lattice::{Collision, FieldStep, Lattice, Pattern};
+use crate::layout::Layout;
 use crate::ConfigError;
 
 /// `Lattice<f64>` or `Lattice<f32>`, dispatched once per call (never per node).
@@ -31,6 +32,7 @@ impl Fluid {
             cfg.body_force,
             cfg.pattern,
             cfg.precision,
+            cfg.layout,
         ))
     }
 
@@ -41,10 +43,15 @@ impl Fluid {
         body: [f64; 3],
         pattern: Pattern,
         precision: Precision,
+        layout: Layout,
     ) -> Self {
         match precision {
-            Precision::F64 => Fluid::F64(Lattice::new(geom, tau, coll, body, pattern)),
-            Precision::F32 => Fluid::F32(Lattice::new(geom, tau, coll, body, pattern)),
+            Precision::F64 => {
+                Fluid::F64(Lattice::with_layout(geom, tau, coll, body, pattern, layout))
+            }
+            Precision::F32 => {
+                Fluid::F32(Lattice::with_layout(geom, tau, coll, body, pattern, layout))
+            }
         }
     }
 

@@ -1,8 +1,11 @@
 //! Storage, topology and the time step.
 //!
 //! # Memory layout and streaming pattern
-//! Structure of arrays: population `i` of node `n` is `f[i * len + n]`, nodes numbered x fastest, so
-//! the innermost loop of every sweep walks contiguous memory in all 19 streams.
+//! Structure of arrays: population `i` of node `n` is `f[i * len + s(n)]`, where the storage index
+//! s(n) is the node's box index x + nx (j + ny k) in the dense layout, or its place among only the
+//! rows' fluid intervals in the compact layout ([`crate::layout`]); either way consecutive x are
+//! consecutive in storage, so the innermost loop of every sweep walks contiguous memory in all 19
+//! streams. The force field and the velocity the collision stores keep the box numbering.
 //!
 //! The step uses the in-place **AA pattern** (Bailey et al. 2009). Measured here against the
 //! two-lattice A-B pull pattern (`Pattern::Ab`, kept for that comparison: `squeeze bench lattice
@@ -16,11 +19,13 @@
 //! Each node reads and writes the same 19 slots within a step, so nodes update in parallel
 //! without races. Solid nodes are never visited: sweeps run over precomputed runs of fluid nodes.
 //! Even steps need no boundary treatment at all. Odd steps split the fluid into *inner runs*
-//! (every neighbour fluid: vectorised, branch-free) and *edge nodes* (a wall link: a scalar path
-//! with precomputed slot indices). The periodic wrap along x stays in the vector path: the
-//! register holding x = 0 (or x = nx - 1) masks the lane whose link crosses the boundary out of
-//! the plain access and reads (writes) it at the other end of the row, so a periodic box has no
-//! edge nodes at all. Halfway bounce-back on a wall link is a redirection inside the node's
+//! (every neighbour fluid: vectorised, branch-free), *wall runs* (at least [`MIN_WALL_RUN`]
+//! consecutive nodes with the same wall links, as along a straight duct wall or the neck's bore:
+//! the same vector path, each wall link's slot fixed for the run) and *edge nodes* (the rest: a
+//! scalar path with precomputed slot indices). The periodic wrap along x stays in the vector
+//! path: the register holding the first (or last) node of a row's storage masks the lane whose
+//! link crosses the boundary out of the plain access and reads (writes) it at the other end of
+//! the row, so a periodic box has no edge nodes at all. Halfway bounce-back on a wall link is a redirection inside the node's
 //! own slots, with the moving-wall term -6 w_i rho_0 (c_i . u_wall), rho_0 = 1. Wall links
 //! whose wall is not halfway (curved walls; with multireflection every link to a curved
 //! surface) are corrected after the sweep, in one serial pass over them (`CurvedLink`).
@@ -30,6 +35,7 @@ use rayon::prelude::*;
 use crate::d3q19::{opposite, C, Q, W};
 use crate::geometry::{Geometry, Walls};
 use crate::kernel::{collide, moments, relax, Consts, Moments, Params, Streams};
+use crate::layout::{Layout, NodeMap};
 use crate::real::Real;
 use crate::simd::Simd;
 
@@ -64,12 +70,32 @@ pub enum Collision {
     },
 }
 
-/// A run of fluid nodes `x0..x1` in row `row` (row = j + ny k).
+/// A run of fluid nodes `x0..x1` in row `row` (row = j + ny k), inside one piece of the row's
+/// storage (see [`NodeMap`]): node x's populations sit at storage index `base + x`. On odd
+/// (and pull) steps every node of a run has the same wall links, bit i of `wall` set where
+/// x + c_i is solid (0 for inner runs): the bounce-back of those links is a fixed choice of
+/// slot for the whole run, so a run along a straight wall takes the vector path.
 #[derive(Clone, Copy, Debug)]
 struct Run {
     row: u32,
     x0: u32,
     x1: u32,
+    base: isize,
+    wall: u32,
+}
+
+/// The shortest run of wall nodes with one wall pattern that takes the vector path; shorter
+/// ones (the nodes on the neck's end faces, one per row) take the scalar edge path.
+const MIN_WALL_RUN: usize = 4;
+
+/// An edge node found while a row is walked, before the row's wall runs are formed.
+struct Pending<T> {
+    /// Position in the row's storage order.
+    t: usize,
+    x: usize,
+    wall: u32,
+    edge: EdgeNode,
+    term: ([T; Q], [T; Q]),
 }
 
 /// Where in a row the force field may be non-zero: nodes `lo .. hi` (empty when `lo >= hi`).
@@ -341,6 +367,7 @@ fn curved_links(
     geom: &Geometry,
     solid: &[bool],
     pattern: Pattern,
+    map: &NodeMap,
     stride: usize,
 ) -> (Vec<CurvedLink>, Vec<LinkShape>) {
     let (nx, ny, nz) = (geom.nx, geom.ny, geom.nz);
@@ -372,7 +399,7 @@ fn curved_links(
                 + nx * (wrap(p[1], ny, py) as usize + ny * wrap(p[2], nz, pz) as usize),
         )
     };
-    let slot = |q: usize, n: usize| (q * stride + n) as u32;
+    let slot = |q: usize, n: usize| (q * stride + map.storage(n)) as u32;
     for node in 0..nx * ny * nz {
         if solid[node] {
             continue;
@@ -459,15 +486,19 @@ pub struct Lattice<T: Real> {
     pattern: Pattern,
     /// Number of nodes.
     len: usize,
-    /// Distance between the arrays of two directions: `len` rounded up to a whole number of
-    /// 128-byte blocks, so every array starts on a cache line (as does every row when nx is a
-    /// multiple of the vector width).
+    /// Where each node's populations are stored.
+    map: NodeMap,
+    /// Distance between the population arrays of two directions: the storage length rounded
+    /// up to a whole number of 128-byte blocks, so every array starts on a cache line (as does
+    /// every row when nx is a multiple of the vector width).
     stride: usize,
+    /// The same for the force field and the step velocity, which keep the box numbering.
+    fstride: usize,
     f: AlignedVec<T>,
     /// Second buffer for the A-B pattern (empty for AA).
     g: AlignedVec<T>,
     solid: Vec<bool>,
-    /// Per-node force density, SoA (x block, y block, z block, `stride` apart); empty until enabled.
+    /// Per-node force density, SoA (x block, y block, z block, `fstride` apart); empty until enabled.
     force: AlignedVec<T>,
     /// The velocity each forced node's last collision used, SoA like `force` (allocated with it):
     /// written by the forced path only, so valid inside the last step's forced spans.
@@ -485,7 +516,7 @@ pub struct Lattice<T: Real> {
     runs: Vec<Run>,
     inner: Vec<Run>,
     edges: Vec<EdgeNode>,
-    /// Per row with fluid: its inner runs and edge nodes (ranges into `inner` and `edges`), so an
+    /// Per row with fluid: its inner and wall runs and edge nodes (ranges into `inner` and `edges`), so an
     /// odd step finishes a row's edge nodes while the row is still in cache.
     rows: Vec<RowWork>,
     /// Moving-wall term per edge node and link (empty without moving walls).
@@ -536,13 +567,26 @@ unsafe impl<T> Send for Ptrs<T> {}
 unsafe impl<T> Sync for Ptrs<T> {}
 
 impl<T: Real> Lattice<T> {
-    /// A lattice at rest (rho = 1, u = 0) on the voxelised geometry.
+    /// A lattice at rest (rho = 1, u = 0) on the voxelised geometry, in the layout
+    /// [`Layout::Auto`] picks.
     pub fn new(
         geom: &Geometry,
         tau: f64,
         collision: Collision,
         body: [f64; 3],
         pattern: Pattern,
+    ) -> Self {
+        Self::with_layout(geom, tau, collision, body, pattern, Layout::Auto)
+    }
+
+    /// A lattice at rest in the population layout `layout` (no choice changes a value).
+    pub fn with_layout(
+        geom: &Geometry,
+        tau: f64,
+        collision: Collision,
+        body: [f64; 3],
+        pattern: Pattern,
+        layout: Layout,
     ) -> Self {
         let (nx, ny, nz) = (geom.nx, geom.ny, geom.nz);
         let len = nx * ny * nz;
@@ -551,11 +595,19 @@ impl<T: Real> Lattice<T> {
         // same node's 19 slots fall in different L1 sets. With an even number (208 x 52 x 52
         // gives one) ten f64 arrays shared a set of 8 ways and evicted each other within a
         // step: f64 even steps 75 -> 117 MLUPS on one thread, 144-148 -> 172-182 on two (Zen 3).
-        let stride = {
+        let stride_of = |len: usize| {
             let units = len.div_ceil(16);
             (units + 1 - units % 2) * 16
         };
         let solid = geom.voxelise();
+        let map = NodeMap::choose(layout, nx, ny * nz, &solid);
+        // The compact layout's shift: wall runs break at it (and at x = 0) in either layout, so
+        // that the same nodes take the vector and the scalar path whichever layout runs.
+        let seam = crate::layout::best_shift(nx, ny * nz, &solid);
+        let seam_end = (seam + nx - 1) % nx;
+        let stride = stride_of(map.len());
+        let fstride = stride_of(len);
+        let shift = map.shift();
         let mut runs = Vec::new();
         let mut inner = Vec::new();
         let mut edges = Vec::new();
@@ -580,7 +632,9 @@ impl<T: Real> Lattice<T> {
                 for (i, c) in C.iter().enumerate() {
                     let jj = wrap(j as i64 + c[1] as i64, ny, py) as usize;
                     let kk = wrap(k as i64 + c[2] as i64, nz, pz) as usize;
-                    off[i] = ((jj + ny * kk) as isize - row as isize) * nx as isize + c[0] as isize;
+                    // (Meaningful where the neighbour row holds fluid, as it does for every
+                    // node that uses the offset.)
+                    off[i] = map.row_base(jj + ny * kk) - map.row_base(row) + c[0] as isize;
                 }
                 row_off.push(off);
                 let push_run = |list: &mut Vec<Run>, x0: usize, x1: usize| {
@@ -589,14 +643,33 @@ impl<T: Real> Lattice<T> {
                             row: row as u32,
                             x0: x0 as u32,
                             x1: x1 as u32,
+                            base: map.row_start(row, x0),
+                            wall: 0,
                         });
                     }
                 };
                 let (run_start, edge_start) = (inner.len() as u32, edges.len() as u32);
                 let (mut r0, mut i0) = (None::<usize>, None::<usize>);
-                for x in 0..=nx {
+                let mut pending: Vec<Pending<T>> = Vec::new();
+                // The row in storage order, from x = shift; t = nx closes the last runs.
+                for t in 0..=nx {
+                    let x = (t + shift) % nx;
+                    // A run keeps to one piece of the row (the force field it reads keeps the
+                    // box numbering): one that reaches x = nx ends there.
+                    if t == nx || (x == 0 && t > 0) {
+                        let end = if t < nx || shift == 0 { nx } else { shift };
+                        if let Some(s) = r0.take() {
+                            push_run(&mut runs, s, end);
+                        }
+                        if let Some(s) = i0.take() {
+                            push_run(&mut inner, s, end);
+                        }
+                        if t == nx {
+                            break;
+                        }
+                    }
                     let node = x + nx * row;
-                    let fluid = x < nx && !solid[node];
+                    let fluid = !solid[node];
                     // All fluid runs.
                     match (fluid, r0) {
                         (true, None) => r0 = Some(x),
@@ -641,7 +714,7 @@ impl<T: Real> Lattice<T> {
                                 dst: [0; Q],
                             };
                             let mut t_in = [T::default(); Q];
-                            let slot = |q: usize, n: usize| (q * stride + n) as u32;
+                            let slot = |q: usize, n: usize| (q * stride + map.storage(n)) as u32;
                             for i in 0..Q {
                                 let o = opposite(i);
                                 // Incoming i comes from x - c_i = x + c_o: at a wall it is the
@@ -665,10 +738,13 @@ impl<T: Real> Lattice<T> {
                             if pattern == Pattern::Ab {
                                 term = [T::default(); Q];
                             }
-                            edges.push(e);
-                            if moving {
-                                wall_term.push((t_in, term));
-                            }
+                            pending.push(Pending {
+                                t,
+                                x,
+                                wall,
+                                edge: e,
+                                term: (t_in, term),
+                            });
                         }
                     }
                     match (is_inner, i0) {
@@ -679,6 +755,44 @@ impl<T: Real> Lattice<T> {
                         }
                         _ => {}
                     }
+                }
+                // Consecutive edge nodes of one piece with one wall pattern form a wall run,
+                // unless a moving wall adds its terms (the scalar path's) or the run is short.
+                // A node at an end of the row's storage in either layout (x = 0, nx - 1, the
+                // seam or the node before it: links there may cross the periodic x boundary of
+                // the storage) stays on the scalar path. The vector and scalar paths round
+                // differently (fused multiply-adds), so the rule depends on the layout in
+                // nothing.
+                let end = |x: usize| x == 0 || x == nx - 1 || x == seam || x == seam_end;
+                let mut a = 0;
+                while a < pending.len() {
+                    let mut b = a + 1;
+                    while b < pending.len()
+                        && pending[b].t == pending[b - 1].t + 1
+                        && !end(pending[b].x)
+                        && !end(pending[b - 1].x)
+                        && pending[b].wall == pending[a].wall
+                    {
+                        b += 1;
+                    }
+                    let g = &pending[a..b];
+                    if !moving && g.len() >= MIN_WALL_RUN {
+                        inner.push(Run {
+                            row: row as u32,
+                            x0: g[0].x as u32,
+                            x1: (g[g.len() - 1].x + 1) as u32,
+                            base: map.row_start(row, g[0].x),
+                            wall: g[0].wall,
+                        });
+                    } else {
+                        for p in g {
+                            edges.push(p.edge);
+                            if moving {
+                                wall_term.push(p.term);
+                            }
+                        }
+                    }
+                    a = b;
                 }
                 let (run_end, edge_end) = (inner.len() as u32, edges.len() as u32);
                 if run_end > run_start || edge_end > edge_start {
@@ -691,12 +805,14 @@ impl<T: Real> Lattice<T> {
             }
         }
         let n_fluid = solid.iter().filter(|s| !**s).count();
-        let (curved, curved_shape) = curved_links(geom, &solid, pattern, stride);
+        let (curved, curved_shape) = curved_links(geom, &solid, pattern, &map, stride);
         let mut lat = Lattice {
             geom: geom.clone(),
             pattern,
             len,
+            map,
             stride,
+            fstride,
             f: AlignedVec::zeroed(Q * stride),
             g: AlignedVec::zeroed(if pattern == Pattern::Ab {
                 Q * stride
@@ -838,8 +954,8 @@ impl<T: Real> Lattice<T> {
     /// Allocates the per-node force field (zero). Idempotent.
     pub fn enable_force_field(&mut self) {
         if self.force.is_empty() {
-            self.force = AlignedVec::zeroed(3 * self.stride);
-            self.vel = AlignedVec::zeroed(3 * self.stride);
+            self.force = AlignedVec::zeroed(3 * self.fstride);
+            self.vel = AlignedVec::zeroed(3 * self.fstride);
             self.forced = vec![ForcedSpan::NONE; self.geom.ny * self.geom.nz];
         }
     }
@@ -860,7 +976,7 @@ impl<T: Real> Lattice<T> {
             let span = self.forced[row];
             if !span.is_empty() {
                 for a in 0..3 {
-                    let s = a * self.stride + row * nx;
+                    let s = a * self.fstride + row * nx;
                     self.force[s + span.lo as usize..s + span.hi as usize]
                         .iter_mut()
                         .for_each(|v| *v = T::default());
@@ -882,7 +998,7 @@ impl<T: Real> Lattice<T> {
         let x = node % nx;
         self.forced[node / nx].include(x, x + 1);
         for (a, fa) in f.iter().enumerate() {
-            let v = &mut self.force[a * self.stride + node];
+            let v = &mut self.force[a * self.fstride + node];
             *v += T::from_f64(*fa);
         }
     }
@@ -892,7 +1008,7 @@ impl<T: Real> Lattice<T> {
         let mut f = self.body;
         if !self.force.is_empty() {
             for (a, fa) in f.iter_mut().enumerate() {
-                *fa += self.force[a * self.stride + node].to_f64();
+                *fa += self.force[a * self.fstride + node].to_f64();
             }
         }
         f
@@ -908,8 +1024,9 @@ impl<T: Real> Lattice<T> {
         let slots = self.slots();
         let len = slots.stride;
         if slots.local {
+            let at = self.map.storage(node);
             for (i, o) in out.iter_mut().enumerate() {
-                *o += self.f[i * len + node].to_f64();
+                *o += self.f[i * len + at].to_f64();
             }
             return out;
         }
@@ -939,7 +1056,7 @@ impl<T: Real> Lattice<T> {
                 } as usize;
                 (self.index(a, b, cc), slots.gathered(i))
             };
-            out[i] += self.f[slot * len + src].to_f64();
+            out[i] += self.f[slot * len + self.map.storage(src)].to_f64();
         }
         out
     }
@@ -966,18 +1083,20 @@ impl<T: Real> Lattice<T> {
         self.moments(node).1
     }
 
-    /// Total mass of the fluid, summed in f64.
+    /// Total mass of the fluid, summed in f64 in node order (so the same in either layout).
     pub fn mass(&self) -> f64 {
-        let (len, stride) = (self.len, self.stride);
+        let (nx, stride) = (self.geom.nx, self.stride);
         let sums: Vec<f64> = (0..Q)
             .into_par_iter()
             .map(|i| {
-                let s = &self.f[i * stride..i * stride + len];
-                s.iter()
-                    .zip(&self.solid)
-                    .filter(|(_, solid)| !**solid)
-                    .map(|(v, _)| v.to_f64())
-                    .sum::<f64>()
+                let f = &self.f[i * stride..(i + 1) * stride];
+                let mut sum = 0.0;
+                for (row, solid) in self.solid.chunks(nx).enumerate() {
+                    for (x, _) in solid.iter().enumerate().filter(|(_, s)| !**s) {
+                        sum += f[(self.map.row_start(row, x) + x as isize) as usize].to_f64();
+                    }
+                }
+                sum
             })
             .collect();
         self.n_fluid as f64 + sums.iter().sum::<f64>()
@@ -1001,7 +1120,7 @@ impl<T: Real> Lattice<T> {
             for q in 0..Q {
                 // In the A-B pattern the buffer holds post-collision values that the next step
                 // pulls: the equilibrium is a fixed point of the force-free collision.
-                self.f[q * stride + node] = T::from_f64(feq[q] - W[q]);
+                self.f[q * stride + self.map.storage(node)] = T::from_f64(feq[q] - W[q]);
             }
         }
     }
@@ -1024,7 +1143,13 @@ impl<T: Real> Lattice<T> {
         let ctx = Sweep {
             ptrs,
             len: self.stride,
+            flen: self.fstride,
             nx: self.geom.nx,
+            wrap_lo: self.map.shift(),
+            wrap_hi: match self.map.shift() {
+                0 => self.geom.nx,
+                s => s,
+            },
             params: self.params,
             row_off: &self.row_off,
             inner: &self.inner,
@@ -1162,21 +1287,63 @@ impl<T: Real> Lattice<T> {
         }
     }
 
-    /// Raw population storage (deviations from w_i), for checkpoints.
+    /// Raw population storage (deviations from w_i) in the lattice's own layout
+    /// ([`Lattice::slots`] says where a node's populations are).
     pub fn raw(&self) -> &[T] {
         &self.f
     }
-    /// Restores storage and time saved from `raw()` and `time()`.
-    pub fn restore(&mut self, f: &[T], time: u64) {
-        assert_eq!(f.len(), self.f.len());
-        self.f.copy_from_slice(f);
+    /// The population storage in the dense layout, whatever the lattice's own (solid nodes
+    /// zero): slot q of node n at `q * dense_stride + n`, the form checkpoints keep, so a
+    /// checkpoint reads back into either layout. Every slot belongs to one node in either
+    /// layout, at any time of the AA cycle, so moving slots with their nodes is exact.
+    pub fn export(&self) -> Vec<T> {
+        if !self.map.is_compact() {
+            return self.f.to_vec();
+        }
+        let (fs, s) = (self.fstride, self.stride);
+        let mut out = vec![T::default(); Q * fs];
+        for node in (0..self.len).filter(|&n| !self.solid[n]) {
+            let at = self.map.storage(node);
+            for q in 0..Q {
+                out[q * fs + node] = self.f[q * s + at];
+            }
+        }
+        out
+    }
+    /// Restores populations saved by [`Lattice::export`] and the time. Errors when the length
+    /// does not fit this lattice.
+    pub fn import(&mut self, dense: &[T], time: u64) -> Result<(), String> {
+        let fs = self.fstride;
+        if dense.len() != Q * fs {
+            return Err(format!(
+                "{} stored populations, this lattice has {}",
+                dense.len(),
+                Q * fs
+            ));
+        }
+        if self.map.is_compact() {
+            let s = self.stride;
+            for node in (0..self.len).filter(|&n| !self.solid[n]) {
+                let at = self.map.storage(node);
+                for q in 0..Q {
+                    self.f[q * s + at] = dense[q * fs + node];
+                }
+            }
+        } else {
+            self.f.copy_from_slice(dense);
+        }
         self.time = time;
+        Ok(())
+    }
+    /// Where each node's populations are stored.
+    pub fn node_map(&self) -> &NodeMap {
+        &self.map
     }
     /// The per-node force field, SoA (empty unless enabled).
     pub fn force_field(&self) -> &[T] {
         &self.force
     }
-    /// The force field for direct writing, SoA with `stride()` between components. Marks every
+    /// The force field for direct writing, SoA with `field_stride()` between components. Marks every
     /// row as forced (the kernel then reads, and `clear_force_field` zeroes, the whole field);
     /// spreaders that know which rows they touch should use `force_field_rows_mut`.
     pub fn force_field_mut(&mut self) -> &mut [T] {
@@ -1196,33 +1363,35 @@ impl<T: Real> Lattice<T> {
     }
     /// The velocity u = (sum f c + F/2)/rho that the last step's collision used at each node of
     /// that step's forced spans (Guo's velocity at the time before the step, with the
-    /// half-force correction of the field), SoA with `stride()` between components, node
+    /// half-force correction of the field), SoA with `field_stride()` between components, node
     /// `x + nx (j + ny k)`; empty until the force field is enabled. Outside the forced spans the
     /// values are stale. Costs three stores per forced register, where reading the velocity back
     /// from the populations after the step costs nineteen scattered loads per node.
     pub fn step_velocity(&self) -> &[T] {
         &self.vel
     }
-    /// Distance between consecutive direction (or force component) arrays in the storage.
-    pub fn stride(&self) -> usize {
-        self.stride
+    /// Distance between consecutive components of the force field and the step velocity
+    /// (which keep the box numbering, in either layout).
+    pub fn field_stride(&self) -> usize {
+        self.fstride
     }
     /// Where the populations of a node sit in [`Lattice::raw`] at the current time.
-    pub fn slots(&self) -> Slots {
+    pub fn slots(&self) -> Slots<'_> {
         Slots {
             stride: self.stride,
             local: self.pattern == Pattern::Aa && self.time.is_multiple_of(2),
             aa: self.pattern == Pattern::Aa,
+            map: &self.map,
         }
     }
 }
 
 /// The layout of [`Lattice::raw`] at one time: population i of node n is stored at
-/// `slot * stride + n'` for a slot and a node n' that these facts give (what
+/// [`Slots::at`]`(slot, n')` for a slot and a node n' that these facts give (what
 /// [`Lattice::populations`] reads, for code that reads the storage itself).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Slots {
-    /// Distance between consecutive direction arrays ([`Lattice::stride`]).
+pub struct Slots<'a> {
+    /// Distance between consecutive direction arrays of the population storage.
     pub stride: usize,
     /// The populations sit in the node's own slots, f_i in slot i of n (AA after an even number
     /// of steps). Otherwise node x gathers f_i from the post-collision value of its neighbour
@@ -1230,9 +1399,25 @@ pub struct Slots {
     /// neighbour is solid (plus the moving-wall term).
     pub local: bool,
     aa: bool,
+    map: &'a NodeMap,
 }
 
-impl Slots {
+impl Slots<'_> {
+    /// The storage index of slot `slot` of fluid node `node` (box numbering).
+    #[inline(always)]
+    pub fn at(&self, slot: usize, node: usize) -> usize {
+        slot * self.stride + self.map.storage(node)
+    }
+    /// The storage index of slot `slot` of node x of `row`, minus x: constant over the piece
+    /// of the row that holds x ([`NodeMap::row_start`]).
+    #[inline(always)]
+    pub fn row_start(&self, slot: usize, row: usize, x: usize) -> isize {
+        (slot * self.stride) as isize + self.map.row_start(row, x)
+    }
+    /// The lattice's node map.
+    pub fn map(&self) -> &NodeMap {
+        self.map
+    }
     /// The slot of the neighbour x - c_i that holds f_i of node x (when not `local`): the
     /// opposite slot for AA, slot i for A-B.
     #[inline(always)]
@@ -1268,9 +1453,15 @@ const PULL: u8 = 2;
 
 struct Sweep<'a, T> {
     ptrs: Ptrs<T>,
-    /// Array stride (the lattice's `stride`).
+    /// Population array stride (the lattice's `stride`).
     len: usize,
+    /// Force field and step velocity stride (`fstride`).
+    flen: usize,
     nx: usize,
+    /// Where a row's storage begins and ends in x: an odd-step run that starts at `wrap_lo` or
+    /// ends at `wrap_hi` reaches across the periodic x boundary of the storage.
+    wrap_lo: usize,
+    wrap_hi: usize,
     params: Params<T>,
     row_off: &'a [[isize; Q]],
     inner: &'a [Run],
@@ -1282,7 +1473,7 @@ struct Sweep<'a, T> {
     consume: bool,
 }
 
-/// What a sweep walks: plain runs (even steps) or rows of inner runs and edge nodes.
+/// What a sweep walks: plain runs (even steps) or rows of inner and wall runs and edge nodes.
 #[derive(Clone, Copy)]
 enum Work<'a> {
     Runs(&'a [Run]),
@@ -1426,7 +1617,7 @@ impl<T: Real> Sweep<'_, T> {
 }
 
 impl<T: Real> Sweep<'_, T> {
-    /// A chunk of work: runs, or rows (their inner runs, then their edge nodes).
+    /// A chunk of work: runs, or rows (their inner and wall runs, then their edge nodes).
     #[inline(always)]
     fn work_generic<S: Simd<Scalar = T>, const P: u8, const FIELD: bool>(&self, w: Work<'_>) {
         match w {
@@ -1492,7 +1683,8 @@ impl<T: Real> Sweep<'_, T> {
         wide: &Consts<S>,
         span: ForcedSpan,
     ) {
-        let base = r.row as usize * self.nx;
+        // Populations at storage `pbase + x`, the force field and step velocity at `fbase + x`.
+        let (pbase, fbase) = (r.base, r.row as usize * self.nx);
         let off = &self.row_off[r.row as usize];
         let len = self.len;
         let (f, g) = (self.ptrs.f, self.ptrs.g);
@@ -1501,23 +1693,31 @@ impl<T: Real> Sweep<'_, T> {
         // touches one slot per node and direction. (Pointers are formed with wrapping
         // arithmetic: x = 0 of the first row, shifted by c_x = -1, lies before the array.)
         let at = |p: *mut T, q: usize, shift: isize| {
-            p.wrapping_offset((q * len + base) as isize + shift)
+            p.wrapping_offset((q * len) as isize + pbase + shift)
         };
+        // Along a wall link (bit set in `r.wall`) incoming i is the population that left
+        // towards the wall, from the node's own slot, and outgoing i goes back into it: the
+        // scalar edge path's choices, fixed for the run.
+        let wall = |i: usize| r.wall & (1 << i) != 0;
         let src: [*mut T; Q] = std::array::from_fn(|i| {
             let o = opposite(i);
             match P {
                 EVEN => at(f, i, 0),
+                ODD if wall(o) => at(f, i, 0),
                 ODD => at(f, o, off[o]),
+                _ if wall(o) => at(f, o, 0),
                 _ => at(f, i, off[o]),
             }
         });
         let dst: [*mut T; Q] = std::array::from_fn(|i| match P {
             EVEN => at(f, opposite(i), 0),
+            ODD if wall(i) => at(f, opposite(i), 0),
             ODD => at(f, i, off[i]),
             _ => at(g, i, 0),
         });
-        let force = self.ptrs.force.wrapping_add(base);
-        let vel = self.ptrs.vel.wrapping_add(base);
+        let force = self.ptrs.force.wrapping_add(fbase);
+        let vel = self.ptrs.vel.wrapping_add(fbase);
+        let flen = self.flen;
         // Whether the register of `n` nodes from x overlaps the forced span.
         let forced = |x: usize, n: usize| FIELD && x + n > span.lo as usize && x < span.hi as usize;
         // The span's force lines, asked for before the sweep reaches them (a few registers of a
@@ -1531,7 +1731,7 @@ impl<T: Real> Sweep<'_, T> {
                     // SAFETY: a prefetch never faults.
                     unsafe {
                         std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                            force.wrapping_add(a * len + x) as *const i8,
+                            force.wrapping_add(a * flen + x) as *const i8,
                         )
                     };
                     x += per_line;
@@ -1545,11 +1745,13 @@ impl<T: Real> Sweep<'_, T> {
         // then a partial register for the rest: masked loads and stores, never a scalar loop.
         // On odd (and pull) steps a run that starts at x = 0 or ends at x = nx reaches across
         // the periodic x boundary: its first or last register goes through `block_wrap`.
-        let wrap_lo = P != EVEN && x == 0;
-        let wrap_hi = P != EVEN && end == self.nx;
-        // SAFETY: runs hold fluid nodes whose neighbours (odd and pull phases use inner runs
-        // only) are in range; see the module docs for why threads never share a slot.
-        let aligned_end = |x: usize| (base + x).next_multiple_of(S::LANES) - base;
+        let wrap_lo = P != EVEN && x == self.wrap_lo;
+        let wrap_hi = P != EVEN && end == self.wrap_hi;
+        // SAFETY: runs hold fluid nodes whose fluid neighbours (odd and pull phases) are in
+        // range and whose wall links read their own slots; see the module docs for why threads
+        // never share a slot.
+        let storage = |x: usize| (pbase + x as isize) as usize;
+        let aligned_end = |x: usize| x + (storage(x).next_multiple_of(S::LANES) - storage(x));
         // The incoming populations that cross the periodic boundary, read (one scalar each)
         // before this row stores anything: measured faster than reading them inside the row-end
         // registers, where a scalar load waits behind the row's vector stores (probably false
@@ -1579,7 +1781,7 @@ impl<T: Real> Sweep<'_, T> {
             }
         }
         if wrap_lo {
-            let n = (((base + x) / S::LANES + 1) * S::LANES - base - x).min(end - x);
+            let n = ((storage(x) / S::LANES + 1) * S::LANES - storage(x)).min(end - x);
             let hi = wrap_hi && x + n == end;
             // SAFETY: the run's nodes and their neighbours are in range (above); the CPU has
             // `S`'s instruction set (the caller's dispatch).
@@ -1601,7 +1803,7 @@ impl<T: Real> Sweep<'_, T> {
         }
         // Start of the register that holds x = nx - 1, when it needs the wrap.
         let stop = if wrap_hi {
-            (((base + end - 1) / S::LANES * S::LANES).max(base + x)) - base
+            x + ((storage(end - 1) / S::LANES * S::LANES).max(storage(x)) - storage(x))
         } else {
             end
         };
@@ -1616,7 +1818,7 @@ impl<T: Real> Sweep<'_, T> {
                             P != PULL,
                             force,
                             vel,
-                            len,
+                            flen,
                             $x,
                             $n,
                             wide,
@@ -1665,9 +1867,9 @@ impl<T: Real> Sweep<'_, T> {
                 // which touch other nodes' slots only.
                 unsafe {
                     if forced(x, S::LANES) {
-                        whole_relax::<S, true>(&mut at(x), m, force, vel, len, wide, self.consume)
+                        whole_relax::<S, true>(&mut at(x), m, force, vel, flen, wide, self.consume)
                     } else {
-                        whole_relax::<S, false>(&mut at(x), m, force, vel, len, wide, self.consume)
+                        whole_relax::<S, false>(&mut at(x), m, force, vel, flen, wide, self.consume)
                     }
                 };
                 x = next;
@@ -1727,7 +1929,7 @@ impl<T: Real> Sweep<'_, T> {
         if P == ODD && n == S::LANES && !(lo && hi) {
             return self.block_ends::<S, FIELD>(src, wrap_in, force, vel, x, k, lo);
         }
-        let len = self.len;
+        let len = self.flen;
         let nx = self.nx as isize;
         let all = crate::simd::lanes_mask(n);
         // A whole register whose lanes all stay in the row takes plain vector accesses: masked
@@ -1875,7 +2077,7 @@ impl<T: Real> Sweep<'_, T> {
                 }
             }
         }
-        let len = self.len;
+        let len = self.flen;
         #[cfg(target_arch = "x86_64")]
         for p in src {
             std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
@@ -1918,7 +2120,7 @@ impl<T: Real> Sweep<'_, T> {
         field: bool,
         k: &Consts<T>,
     ) {
-        let len = self.len;
+        let len = self.flen;
         let f = self.ptrs.f;
         let node = e.node as usize;
         let mut v = [T::default(); Q];

@@ -28,6 +28,7 @@ pub mod dynamic;
 pub mod geometry;
 pub mod kernel;
 pub mod lattice;
+pub mod layout;
 pub mod real;
 pub mod simd;
 
@@ -35,4 +36,5 @@ pub use config::{ConfigError, FluidConfig, Precision};
 pub use dynamic::Fluid;
 pub use geometry::{Duct, Geometry, GeometryConfig, Neck, NeckKind, Walls};
 pub use lattice::{isa, isa_name, Collision, FieldStep, ForcedSpan, Isa, Lattice, Pattern, Slots};
+pub use layout::{Layout, NodeMap};
 pub use real::Real;

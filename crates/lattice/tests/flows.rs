@@ -1,7 +1,7 @@
 //! The lattice against exact results: analytic flows, decay rates, conservation laws.
 
 use squeeze_lattice::{
-    Collision, Duct, FieldStep, GeometryConfig, Lattice, NeckKind, Pattern, Real, Walls,
+    Collision, Duct, FieldStep, GeometryConfig, Lattice, Layout, NeckKind, Pattern, Real, Walls,
 };
 use std::f64::consts::PI;
 
@@ -679,7 +679,7 @@ fn step_velocity_is_the_collision_velocity() {
             }
             let before: Vec<[f64; 3]> = nodes.iter().map(|&n| lat.velocity(n)).collect();
             lat.step();
-            let (u, s) = (lat.step_velocity(), lat.stride());
+            let (u, s) = (lat.step_velocity(), lat.field_stride());
             for (&n, b) in nodes.iter().zip(&before) {
                 for a in 0..3 {
                     let got = u[a * s + n].to_f64();
@@ -894,7 +894,7 @@ fn curved_wall_pass_cost() {
         .map(|&w| {
             let mut cfg = GeometryConfig::constriction(208, 52, 52, 5.5, 100);
             cfg.walls = Some(w);
-            bench_lattice(&cfg.resolve().unwrap(), Pattern::Aa)
+            bench_lattice(&cfg.resolve().unwrap(), Pattern::Aa, Layout::Auto)
         })
         .collect();
     for round in 0..3 {
@@ -1040,4 +1040,130 @@ fn aa_and_ab_agree_with_curved_walls() {
             }
         }
     }
+}
+
+/// The compact layout stores only each row's fluid interval, counted from the shift that joins
+/// the two pieces of the rows around a neck. Node for node it does the same arithmetic as the
+/// dense layout, so after every step the populations (in the dense form of
+/// [`Lattice::export`]), the step velocity and the mass must be the same bits: on the
+/// constriction (interpolated and staircase walls), a square duct, a slit with moving walls and
+/// the periodic box; with a sparse force field on rows across the shift and the x wrap, in both
+/// AA phases and with A-B; f32 and f64.
+#[test]
+fn compact_layout_matches_dense_bit_for_bit() {
+    fn go<T: Real>(cfg: &GeometryConfig, pattern: Pattern, name: &str) {
+        let geom = cfg.resolve().unwrap();
+        let make = |layout| {
+            let mut l =
+                Lattice::<T>::with_layout(&geom, 0.8, TRT, [2e-5, 0.0, 0.0], pattern, layout);
+            l.initialise(|i, j, k| {
+                let r = ((7 * i + 3 * j + k) % 11) as f64;
+                (
+                    1.0 + 1e-3 * r,
+                    [1e-3 * (j % 5) as f64, -2e-4 * r, 1e-4 * (i % 3) as f64],
+                )
+            });
+            l
+        };
+        let (mut d, mut c) = (make(Layout::Dense), make(Layout::Compact));
+        assert!(c.node_map().is_compact() && !d.node_map().is_compact());
+        let (nx, ny, nz) = (geom.nx, geom.ny, geom.nz);
+        let shift = c.node_map().shift();
+        let mut rnd = force_source(11);
+        // The forced spans (row, lo, hi): the step velocity is defined inside them only.
+        let mut spans: Vec<(usize, usize, usize)> = Vec::new();
+        for step in 0..7 {
+            if step % 3 == 0 {
+                // Forces on a few rows: around the shift, across the x wrap, a whole row.
+                for (j, k, xs) in [
+                    (
+                        ny / 2,
+                        nz / 2,
+                        (0..7)
+                            .map(|d| (shift + nx - 3 + d) % nx)
+                            .collect::<Vec<_>>(),
+                    ),
+                    (
+                        ny / 2 + 1,
+                        nz / 2 - 1,
+                        (0..6).map(|d| (nx - 3 + d) % nx).collect(),
+                    ),
+                    (1, nz / 2, (0..nx).collect()),
+                    (ny / 2 - 2, nz / 2 + 2, vec![nx / 2]),
+                ] {
+                    let (lo, hi) = (*xs.iter().min().unwrap(), *xs.iter().max().unwrap());
+                    spans.push((j + ny * k, lo, hi + 1));
+                    for x in xs {
+                        let node = d.index(x, j, k);
+                        if !d.is_solid(node) {
+                            let f = [rnd(), rnd(), rnd()];
+                            d.add_force(node, f);
+                            c.add_force(node, f);
+                        }
+                    }
+                }
+            }
+            d.step();
+            c.step();
+            assert!(
+                d.export() == c.export(),
+                "{name} {pattern:?} {}: populations differ after step {step}",
+                std::any::type_name::<T>()
+            );
+            let fs = d.field_stride();
+            for &(row, lo, hi) in &spans {
+                for node in (row * nx + lo..row * nx + hi).filter(|&n| !d.is_solid(n)) {
+                    for a in 0..3 {
+                        assert!(
+                            d.step_velocity()[a * fs + node] == c.step_velocity()[a * fs + node],
+                            "{name} {pattern:?}: step velocity at node {node}, step {step}"
+                        );
+                    }
+                }
+            }
+            assert_eq!(
+                d.mass().to_bits(),
+                c.mass().to_bits(),
+                "{name}: mass, step {step}"
+            );
+        }
+        // A checkpoint of one layout restores into the other.
+        d.clear_force_field();
+        let mut back = make(Layout::Compact);
+        back.import(&d.export(), d.time()).unwrap();
+        d.step();
+        back.step();
+        assert!(
+            d.export() == back.export(),
+            "{name}: restored across layouts"
+        );
+    }
+    let mut neck = GeometryConfig::constriction(64, 18, 18, 4.5, 20);
+    neck.neck = NeckKind::Finite;
+    let mut stairs = neck.clone();
+    stairs.walls = Some(Walls::Staircase);
+    let mut slit = GeometryConfig::plain(32, 8, 12, Duct::Slit);
+    slit.wall_velocity = Some([1e-3, 0.0, 0.0]);
+    let cases = [
+        ("constriction", neck),
+        ("staircase neck", stairs),
+        ("duct", GeometryConfig::plain(48, 14, 14, Duct::Square)),
+        ("slit", slit),
+        ("box", GeometryConfig::plain(32, 8, 8, Duct::Periodic)),
+    ];
+    for (name, cfg) in &cases {
+        for pattern in [Pattern::Aa, Pattern::Ab] {
+            go::<f64>(cfg, pattern, name);
+            go::<f32>(cfg, pattern, name);
+        }
+    }
+    // Each of the constriction's rows holds one interval of fluid: the storage is the fluid
+    // nodes and at most 15 values of alignment per row, no solid gap.
+    let geom = cases[0].1.resolve().unwrap();
+    let c = Lattice::<f64>::with_layout(&geom, 0.8, TRT, [0.0; 3], Pattern::Aa, Layout::Compact);
+    let (stored, fluid) = (c.node_map().len(), c.n_fluid());
+    assert!(
+        stored >= fluid && stored <= fluid + 15 * 18 * 18,
+        "compact storage {stored} for {fluid} fluid nodes"
+    );
 }

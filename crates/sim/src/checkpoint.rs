@@ -36,7 +36,10 @@ pub(crate) fn write_checkpoint<T: Real>(
     sim: &Coupled<T>,
     state: &RunState,
 ) -> Result<(), SimError> {
-    let raw_len = sim.fluid.raw().len();
+    // The populations in the dense layout, whatever the lattice's own, so a checkpoint reads
+    // back into either layout.
+    let populations = sim.fluid.export();
+    let raw_len = populations.len();
     let header = CheckpointHeader {
         config: cfg.clone(),
         time: sim.time(),
@@ -53,7 +56,7 @@ pub(crate) fn write_checkpoint<T: Real>(
     for v in sim.capsule.x.iter().chain(&sim.capsule.u).flatten() {
         b.extend_from_slice(&v.to_le_bytes());
     }
-    sim.fluid.raw().iter().for_each(|v| v.write_le(&mut b));
+    populations.iter().for_each(|v| v.write_le(&mut b));
     let h = fnv1a(&b);
     b.extend_from_slice(&h.to_le_bytes());
     squeeze_limits::fsx::write_atomic(path, &b).map_err(|e| SimError::io(path, e))
@@ -171,12 +174,12 @@ fn restore_populations<T: Real>(
     path: &Path,
 ) -> Result<(), SimError> {
     let v: Vec<T> = data.chunks_exact(T::BYTES).map(T::read_le).collect();
-    if v.len() != l.raw().len() {
-        return Err(bad_checkpoint(
+    l.import(&v, time).map_err(|why| {
+        bad_checkpoint(
             path,
-            "population count (written with another lattice layout, e.g. by another squeeze version)",
-        ));
-    }
-    l.restore(&v, time);
-    Ok(())
+            &format!(
+                "population count: {why} (written for another grid or by another squeeze version)"
+            ),
+        )
+    })
 }

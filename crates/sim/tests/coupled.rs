@@ -344,3 +344,45 @@ fn wall_repulsion_pushes_off_the_true_surface_within_its_range() {
     assert_eq!(rep.add(&stair, &x, &mut f), 0);
     assert!(f.iter().all(|v| *v == [0.0; 3]));
 }
+
+/// The immersed boundary on the compact population layout: a capsule entering the neck, one
+/// straddling the seam where the rows' storage starts (the neck's exit face) and one across the
+/// periodic x boundary move exactly as on the dense layout, and the populations stay the same
+/// bits (interpolation from the populations and the stored step velocity, spreading into the
+/// force field, the forced collision along the seam and the wrap).
+#[test]
+fn the_coupling_gives_the_same_bits_on_either_layout() {
+    for release in [6.0, 27.0, 16.0] {
+        let mut cfg = RunConfig::from_toml(SMALL).unwrap();
+        cfg.container.as_mut().unwrap().release_distance = release;
+        let geom = cfg.validate().unwrap();
+        let c = cfg.container.as_ref().unwrap();
+        let make = |layout| {
+            let mut fluid = cfg.fluid.clone();
+            fluid.layout = layout;
+            Coupled::<f64>::new(&geom, &fluid, c).unwrap()
+        };
+        let (mut dense, mut compact) = (
+            make(squeeze_lattice::Layout::Dense),
+            make(squeeze_lattice::Layout::Compact),
+        );
+        assert!(compact.fluid.node_map().is_compact() && compact.fluid.node_map().shift() > 0);
+        for step in 0..80 {
+            if step % 2 == 0 {
+                dense.step().unwrap();
+                compact.step().unwrap();
+            } else {
+                dense.step_unobserved().unwrap();
+                compact.step_unobserved().unwrap();
+            }
+            assert_eq!(
+                dense.capsule.x, compact.capsule.x,
+                "release {release}, step {step}: positions differ"
+            );
+        }
+        assert!(
+            dense.fluid.export() == compact.fluid.export(),
+            "release {release}: populations differ"
+        );
+    }
+}

@@ -269,11 +269,12 @@ pub struct PointSpec {
 }
 
 /// Hash of a run config and the physics version ([`squeeze_sim::PHYSICS_VERSION`]: a point
-/// computed by other physics is never reused), independent of the thread count (results do
-/// not depend on it).
+/// computed by other physics is never reused), independent of the thread count and the
+/// population layout (results depend on neither, to the bit).
 pub fn config_hash(cfg: &RunConfig) -> String {
     let mut c = cfg.clone();
     c.run.threads = 0;
+    c.fluid.layout = squeeze_lattice::Layout::Auto;
     let mut bytes = format!("physics {}\n", squeeze_sim::PHYSICS_VERSION).into_bytes();
     bytes.extend(serde_json::to_vec(&c).expect("configs serialise"));
     format!("{:016x}", squeeze_limits::hash::fnv1a(&bytes))

@@ -173,7 +173,7 @@ impl Window {
     /// field is zero everywhere else), and empties those rows' forced spans.
     pub fn clear_in<T: Real>(&self, l: &mut Lattice<T>) {
         let w = self;
-        let (nx, stride) = (l.geometry().nx, l.stride());
+        let (nx, stride) = (l.geometry().nx, l.field_stride());
         let zero = l.field_is_zero();
         let (field, forced) = l.force_field_rows_mut();
         if zero {
@@ -218,7 +218,7 @@ impl Window {
     /// solid cells is dropped: the wall carries it) and grows the forced span of the rows it
     /// touches over the nodes written (the whole row where the window wraps around x).
     pub fn add_to<T: Real>(&self, l: &mut Lattice<T>) {
-        let (nx, stride) = (l.geometry().nx, l.stride());
+        let (nx, stride) = (l.geometry().nx, l.field_stride());
         let (field, forced) = l.force_field_rows_mut();
         self.add_to_field(field, forced, nx, stride);
     }

@@ -8,23 +8,26 @@ use squeeze_lattice::{Lattice, Real, Slots};
 
 /// How the lattice's storage is read at the current time (see `Lattice::populations`).
 #[derive(Clone, Copy)]
-pub(super) struct Layout {
+pub(super) struct Layout<'a> {
     pub(super) nx: usize,
     pub(super) ny: usize,
     pub(super) nz: usize,
-    /// Distance between direction arrays in the raw storage (`Slots::stride`); the force field
-    /// uses the same stride.
-    pub(super) stride: usize,
+    /// Distance between the components of the force field and the step velocity, which keep
+    /// the box numbering (`Lattice::field_stride`).
+    pub(super) fstride: usize,
     pub(super) py: bool,
     pub(super) pz: bool,
     /// Populations sit in the node's own slots (`Slots::local`).
     pub(super) local: bool,
-    /// The slots to read for a gathered or bounced population.
-    pub(super) slots: Slots,
+    /// Where a node's populations are stored, and the slots to read for a gathered or
+    /// bounced population.
+    pub(super) slots: Slots<'a>,
+    /// Where the storage of every row starts in x (`NodeMap::shift`).
+    shift: usize,
 }
 
-impl Layout {
-    pub(super) fn of<T: Real>(l: &Lattice<T>) -> Self {
+impl<'a> Layout<'a> {
+    pub(super) fn of<T: Real>(l: &'a Lattice<T>) -> Self {
         let g = l.geometry();
         let (py, pz) = g.periodic_yz();
         let slots = l.slots();
@@ -32,12 +35,20 @@ impl Layout {
             nx: g.nx,
             ny: g.ny,
             nz: g.nz,
-            stride: slots.stride,
+            fstride: l.field_stride(),
             py,
             pz,
             local: slots.local,
             slots,
+            shift: slots.map().shift(),
         }
+    }
+    /// Whether node x and its neighbours x - 1 and x + 1 lie, in this order, at consecutive
+    /// storage indices and consecutive box indices: away from the x ends and from the seam where
+    /// the storage of a row starts.
+    #[inline]
+    pub(super) fn seam_free(&self, x: usize) -> bool {
+        x >= 1 && x + 1 < self.nx && x != self.shift && x + 1 != self.shift
     }
 }
 
@@ -167,11 +178,10 @@ pub(super) fn node_moments<T: Real>(
 ) -> (f64, [f64; 3]) {
     let f = l.raw();
     let solid = l.solid_mask();
-    let len = lay.stride;
     let mut pop = W;
     if lay.local {
         for (i, p) in pop.iter_mut().enumerate() {
-            *p += f[i * len + node].to_f64();
+            *p += f[lay.slots.at(i, node)].to_f64();
         }
     } else {
         let geom = l.geometry();
@@ -199,11 +209,11 @@ pub(super) fn node_moments<T: Real>(
                     let cu = c[0] as f64 * uw[0] + c[1] as f64 * uw[1] + c[2] as f64 * uw[2];
                     pop[i] += 6.0 * W[i] * cu;
                     let slot = lay.slots.bounced(i);
-                    pop[i] += f[slot * len + node].to_f64();
+                    pop[i] += f[lay.slots.at(slot, node)].to_f64();
                 }
                 Some(n) => {
                     let slot = lay.slots.gathered(i);
-                    pop[i] += f[slot * len + n].to_f64();
+                    pop[i] += f[lay.slots.at(slot, n)].to_f64();
                 }
             }
         }
@@ -220,7 +230,7 @@ pub(super) fn node_moments<T: Real>(
     let mut force = body;
     if !field.is_empty() {
         for (a, fa) in force.iter_mut().enumerate() {
-            *fa += field[a * len + node].to_f64();
+            *fa += field[a * lay.fstride + node].to_f64();
         }
     }
     (rho, [0, 1, 2].map(|a| (j[a] + 0.5 * force[a]) / rho))

@@ -28,7 +28,7 @@ impl Window {
     /// Three loads per cell instead of the nineteen scattered population loads of sampling.
     pub fn read_step_velocity<T: Real>(&mut self, l: &Lattice<T>) -> f64 {
         let w = self;
-        let (u, stride) = (l.step_velocity(), l.stride());
+        let (u, stride) = (l.step_velocity(), l.field_stride());
         let geom = l.geometry();
         let [d0, d1, _] = w.dims;
         let d0 = d0.max(1);
@@ -104,10 +104,11 @@ impl Window {
         if !w.fast_valid {
             let inner = l.inner_mask();
             w.fast.clear();
-            w.fast.extend(w.node.iter().map(|&n| {
-                let x = n as usize % lay.nx;
-                n != SOLID && inner[n as usize] && x >= 1 && x + 1 < lay.nx
-            }));
+            w.fast.extend(
+                w.node.iter().map(|&n| {
+                    n != SOLID && inner[n as usize] && lay.seam_free(n as usize % lay.nx)
+                }),
+            );
             w.fast_valid = true;
         }
         let [d0, d1, _] = w.dims;
@@ -120,7 +121,7 @@ impl Window {
             let mut force = body;
             if !field.is_empty() {
                 for (e, fe) in force.iter_mut().enumerate() {
-                    *fe += field[e * lay.stride + n].to_f64();
+                    *fe += field[e * lay.fstride + n].to_f64();
                 }
             }
             force
@@ -180,7 +181,10 @@ impl Window {
                     let mut xw = xa.rem_euclid(nx);
                     let mut x = xa;
                     while x <= xb + per_line as i64 {
-                        prefetch(f, slot * lay.stride + base + xw as usize);
+                        // (A row without fluid gives an index out of range, ignored.)
+                        let xu = xw as usize;
+                        let at = lay.slots.row_start(slot, base / lay.nx, xu) + xw as isize;
+                        prefetch(f, at as usize);
                         x += per_line as i64;
                         xw += per_line as i64;
                         while xw >= nx {
@@ -238,12 +242,14 @@ impl Window {
                     let xa = xw_of(a);
                     let starts: [usize; Q] = std::array::from_fn(|i| {
                         if lay.local {
-                            i * lay.stride + n0
+                            lay.slots.at(i, n0)
                         } else {
                             let slot = lay.slots.gathered(i);
-                            // Interior cells have every source row (no wall beyond them).
+                            // Interior cells have every source row (no wall beyond them); the
+                            // source x lies in the same piece of the row's storage as xa.
                             let r = src_row[i].expect("an interior cell has all neighbours");
-                            slot * lay.stride + r + (xa as i64 - C[i][0] as i64) as usize
+                            let xs = (xa as i64 - C[i][0] as i64) as usize;
+                            (lay.slots.row_start(slot, r / lay.nx, xs) + xs as isize) as usize
                         }
                     });
                     for k0 in (a..b).step_by(LANES) {
@@ -291,7 +297,7 @@ impl Window {
                             }
                             let n = nodes[cells.start + a] as usize;
                             let p = if lay.local {
-                                W[i] + f[i * lay.stride + n].to_f64()
+                                W[i] + f[lay.slots.at(i, n)].to_f64()
                             } else {
                                 let mut x = x0 + start + a;
                                 while x >= lay.nx {
@@ -302,12 +308,12 @@ impl Window {
                                 match src {
                                     Some(sn) if !solid[sn] => {
                                         let slot = lay.slots.gathered(i);
-                                        W[i] + f[slot * lay.stride + sn].to_f64()
+                                        W[i] + f[lay.slots.at(slot, sn)].to_f64()
                                     }
                                     // Bounce-back, with the association of Lattice::populations.
                                     _ => {
                                         let slot = lay.slots.bounced(i);
-                                        (W[i] + wall_cu[i]) + f[slot * lay.stride + n].to_f64()
+                                        (W[i] + wall_cu[i]) + f[lay.slots.at(slot, n)].to_f64()
                                     }
                                 }
                             };

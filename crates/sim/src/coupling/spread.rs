@@ -184,13 +184,13 @@ impl Window {
         #[cfg(target_arch = "x86_64")]
         if let Some(l) = (l as &mut dyn std::any::Any).downcast_mut::<Lattice<f64>>() {
             if self.direct_ok(kernel, l.geometry()) && !self.stale(kernel, points) {
-                let (nx, stride) = (l.geometry().nx, l.stride());
+                let (nx, stride) = (l.geometry().nx, l.field_stride());
                 let (field, forced) = l.force_field_rows_mut();
                 return self.spread_direct(kernel, points, forces, field, forced, nx, stride);
             }
         }
         let g = l.geometry();
-        let (nx, stride) = (g.nx, l.stride());
+        let (nx, stride) = (g.nx, l.field_stride());
         let wraps = !self.rows_are_distinct(g);
         let (field, forced) = l.force_field_rows_mut();
         if !wraps {

@@ -477,7 +477,16 @@ fn curved_links(
             });
         }
     }
-    (links, shapes)
+    // By direction, each direction's links in node order (a stable sort of the node-ordered
+    // list): the pass then walks each direction's array forwards instead of jumping between
+    // the 18 arrays from link to link. The order is the same in either layout, and only
+    // multireflection's mass sum depends on it.
+    let mut order: Vec<usize> = (0..links.len()).collect();
+    order.sort_by_key(|&l| shapes[l].dir);
+    (
+        order.iter().map(|&l| links[l]).collect(),
+        order.iter().map(|&l| shapes[l]).collect(),
+    )
 }
 
 /// The D3Q19 lattice: populations, topology and forcing.

@@ -209,7 +209,16 @@ fn overhead_on<T: Real>(
 ) -> Result<Overhead, SimError> {
     let round_trip_before = thread_round_trip();
     let coll = fluid.validate()?;
-    let lattice = || Lattice::<T>::new(geom, fluid.tau, coll, fluid.body_force, fluid.pattern);
+    let lattice = || {
+        Lattice::<T>::with_layout(
+            geom,
+            fluid.tau,
+            coll,
+            fluid.body_force,
+            fluid.pattern,
+            fluid.layout,
+        )
+    };
     let mut bare = lattice();
     let mut field = lattice();
     field.enable_force_field();

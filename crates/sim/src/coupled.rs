@@ -231,12 +231,13 @@ impl<T: Real> Coupled<T> {
             )
             .into());
         }
-        let mut fluid = Lattice::<T>::new(
+        let mut fluid = Lattice::<T>::with_layout(
             geom,
             fluid_cfg.tau,
             coll,
             fluid_cfg.body_force,
             fluid_cfg.pattern,
+            fluid_cfg.layout,
         );
         fluid.enable_force_field();
         let freq = frequency_for_faces(c.faces).expect("validated face count");

@@ -94,11 +94,13 @@ pub fn run_fluid(
     // The precision's one dispatch: the run itself is generic over it.
     match f.precision {
         Precision::F64 => {
-            let l = Lattice::<f64>::new(&geom, f.tau, coll, f.body_force, f.pattern);
+            let l =
+                Lattice::<f64>::with_layout(&geom, f.tau, coll, f.body_force, f.pattern, f.layout);
             fluid_on(cfg, geom, l, out, progress)
         }
         Precision::F32 => {
-            let l = Lattice::<f32>::new(&geom, f.tau, coll, f.body_force, f.pattern);
+            let l =
+                Lattice::<f32>::with_layout(&geom, f.tau, coll, f.body_force, f.pattern, f.layout);
             fluid_on(cfg, geom, l, out, progress)
         }
     }

@@ -82,7 +82,7 @@ fn weights_sum_to_one_and_first_moment_vanishes() {
 /// A lattice at rest for `cfg` storing `T` (`cfg.precision` is not read).
 fn lattice<T: Real>(geom: &Geometry, cfg: &FluidConfig) -> Lattice<T> {
     let coll = cfg.validate().unwrap();
-    Lattice::new(geom, cfg.tau, coll, cfg.body_force, cfg.pattern)
+    Lattice::with_layout(geom, cfg.tau, coll, cfg.body_force, cfg.pattern, cfg.layout)
 }
 
 fn periodic_fluid(n: usize) -> Lattice<f64> {

@@ -19,7 +19,7 @@
 //! Each node reads and writes the same 19 slots within a step, so nodes update in parallel
 //! without races. Solid nodes are never visited: sweeps run over precomputed runs of fluid nodes.
 //! Even steps need no boundary treatment at all. Odd steps split the fluid into *inner runs*
-//! (every neighbour fluid: vectorised, branch-free), *wall runs* (at least [`MIN_WALL_RUN`]
+//! (every neighbour fluid: vectorised, branch-free), *wall runs* (at least `MIN_WALL_RUN`
 //! consecutive nodes with the same wall links, as along a straight duct wall or the neck's bore:
 //! the same vector path, each wall link's slot fixed for the run) and *edge nodes* (the rest: a
 //! scalar path with precomputed slot indices). The periodic wrap along x stays in the vector

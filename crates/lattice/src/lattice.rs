@@ -612,7 +612,7 @@ impl<T: Real> Lattice<T> {
         let map = NodeMap::choose(layout, nx, ny * nz, &solid);
         // The compact layout's shift: wall runs break at it (and at x = 0) in either layout, so
         // that the same nodes take the vector and the scalar path whichever layout runs.
-        let seam = crate::layout::best_shift(nx, ny * nz, &solid);
+        let seam = map.seam();
         let seam_end = (seam + nx - 1) % nx;
         let stride = stride_of(map.len());
         let fstride = stride_of(len);
@@ -634,6 +634,8 @@ impl<T: Real> Lattice<T> {
         let solid_at = |a: i64, b: i64, c: i64| solid_near(geom, &solid, a, b, c);
         let mut row_off = Vec::with_capacity(ny * nz);
         let mut inner_mask = vec![false; len];
+        // A row's edge nodes, gathered before its wall runs are formed (reused row to row).
+        let mut pending: Vec<Pending<T>> = Vec::new();
         for k in 0..nz {
             for j in 0..ny {
                 let row = j + ny * k;
@@ -659,7 +661,7 @@ impl<T: Real> Lattice<T> {
                 };
                 let (run_start, edge_start) = (inner.len() as u32, edges.len() as u32);
                 let (mut r0, mut i0) = (None::<usize>, None::<usize>);
-                let mut pending: Vec<Pending<T>> = Vec::new();
+                pending.clear();
                 // The row in storage order, from x = shift; t = nx closes the last runs.
                 for t in 0..=nx {
                     let x = (t + shift) % nx;

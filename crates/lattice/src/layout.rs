@@ -61,6 +61,8 @@ pub struct NodeMap {
     /// Storage length in nodes.
     len: usize,
     compact: bool,
+    /// The compact layout's shift for this mask, in either layout.
+    seam: usize,
 }
 
 impl NodeMap {
@@ -72,13 +74,18 @@ impl NodeMap {
             base: (0..rows).map(|r| (r * nx) as isize).collect(),
             len: nx * rows,
             compact: false,
+            seam: 0,
         }
     }
 
     /// Only each row's fluid interval, counted from the best shift (`solid` in box order).
     pub fn compact(nx: usize, rows: usize, solid: &[bool]) -> Self {
         assert_eq!(solid.len(), nx * rows, "the mask covers the box");
-        let shift = best_shift(nx, rows, solid);
+        Self::compact_from(nx, rows, solid, best_shift(nx, rows, solid))
+    }
+
+    /// The compact layout counted from `shift`.
+    fn compact_from(nx: usize, rows: usize, solid: &[bool], shift: usize) -> Self {
         let mut base = vec![0isize; rows];
         let mut cursor = 0usize;
         for (r, b) in base.iter_mut().enumerate() {
@@ -97,20 +104,28 @@ impl NodeMap {
             base,
             len: cursor,
             compact: true,
+            seam: shift,
         }
     }
 
     /// The layout `choice` asks for on this mask.
+    /// Either way the map knows the compact layout's shift ([`NodeMap::seam`]).
     pub fn choose(choice: Layout, nx: usize, rows: usize, solid: &[bool]) -> Self {
+        assert_eq!(solid.len(), nx * rows, "the mask covers the box");
+        let seam = best_shift(nx, rows, solid);
+        let dense = || NodeMap {
+            seam,
+            ..Self::dense(nx, rows)
+        };
         match choice {
-            Layout::Dense => Self::dense(nx, rows),
-            Layout::Compact => Self::compact(nx, rows, solid),
+            Layout::Dense => dense(),
+            Layout::Compact => Self::compact_from(nx, rows, solid, seam),
             Layout::Auto => {
-                let c = Self::compact(nx, rows, solid);
+                let c = Self::compact_from(nx, rows, solid, seam);
                 if (c.len as f64) <= COMPACT_BELOW * (nx * rows) as f64 {
                     c
                 } else {
-                    Self::dense(nx, rows)
+                    dense()
                 }
             }
         }
@@ -131,15 +146,11 @@ impl NodeMap {
     pub fn shift(&self) -> usize {
         self.shift
     }
-    /// Where the piece of a row that holds x ends: nx for x >= shift, else shift. A run of
-    /// nodes that ends there and continues (periodically) at `shift` wraps in storage.
-    #[inline]
-    pub fn piece_end(&self, x: usize) -> usize {
-        if x >= self.shift {
-            self.nx
-        } else {
-            self.shift
-        }
+    /// The compact layout's shift for this mask, whichever layout the map is (0 for a map made
+    /// by [`NodeMap::dense`] alone): the kernel forms its wall runs around it, so that both
+    /// layouts do the same work node for node.
+    pub fn seam(&self) -> usize {
+        self.seam
     }
     /// The storage index of x = shift in `row` (meaningful for rows with fluid).
     #[inline]
@@ -176,9 +187,7 @@ fn extent(row: &[bool], shift: usize) -> Option<(usize, usize)> {
 
 /// The shift with the smallest total storage: tried are 0 and the x where most rows' fluid
 /// starts after a solid node (a row's extent can only shrink where some row's fluid starts).
-/// The compact layout's shift, whichever layout a lattice uses (the kernel splits its work at
-/// it in either, so that both do the same work node for node).
-pub(crate) fn best_shift(nx: usize, rows: usize, solid: &[bool]) -> usize {
+fn best_shift(nx: usize, rows: usize, solid: &[bool]) -> usize {
     let mut starts = vec![0usize; nx];
     for r in 0..rows {
         let row = &solid[r * nx..(r + 1) * nx];

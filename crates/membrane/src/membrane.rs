@@ -570,6 +570,26 @@ impl Membrane {
         with_workspace(|ws| self.eval(positions, Some(forces), ws, [true; 5]))
     }
 
+    /// Adds the forces of a uniform pressure `p` inside the membrane, `p dV/dx` (outward for
+    /// `p > 0`; `dV/dx_v = sum_{faces at v} n/6` with n the face's unnormalised normal): the
+    /// load of an extra pressure the enclosed fluid does not carry itself. A coupled run's
+    /// volume control applies it ([`Moduli::kappa_v`]'s integral part).
+    ///
+    /// # Panics
+    /// If `positions` or `forces` do not have one entry per vertex.
+    pub fn add_pressure(&self, positions: &[[f64; 3]], p: f64, forces: &mut [[f64; 3]]) {
+        self.assert_len(positions);
+        assert_eq!(forces.len(), self.reference.len(), "forces length");
+        let s = p / 6.0;
+        for face in &self.faces {
+            let [ia, ib, ic] = face.map(|i| i as usize);
+            let (a, b, c) = (positions[ia], positions[ib], positions[ic]);
+            axpy(&mut forces[ia], s, cross(b, c));
+            axpy(&mut forces[ib], s, cross(c, a));
+            axpy(&mut forces[ic], s, cross(a, b));
+        }
+    }
+
     /// All energy terms without forces.
     pub fn energies(&self, positions: &[[f64; 3]]) -> Energies {
         self.assert_len(positions);
@@ -1278,6 +1298,38 @@ mod tests {
             ..Moduli::default()
         };
         (Membrane::new(&mesh, moduli).unwrap(), x)
+    }
+
+    #[test]
+    fn pressure_forces_are_the_gradient_of_p_times_volume() {
+        // p dV/dx against central differences of p V, node by node, on a deformed mesh.
+        let (m, x) = deformed_sphere();
+        let p = 0.37;
+        let mut f = vec![[0.0; 3]; x.len()];
+        m.add_pressure(&x, p, &mut f);
+        let h = 1e-5;
+        let mut worst = 0.0f64;
+        for v in (0..x.len()).step_by(7) {
+            for d in 0..3 {
+                let mut xp = x.clone();
+                xp[v][d] += h;
+                let mut xm = x.clone();
+                xm[v][d] -= h;
+                let fd = p * (m.volume(&xp) - m.volume(&xm)) / (2.0 * h);
+                worst = worst.max((fd - f[v][d]).abs());
+            }
+        }
+        let scale = f.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!(
+            worst < 1e-8 * scale,
+            "p dV/dx off by {worst:e} (scale {scale:e})"
+        );
+        // The net force of a uniform pressure on a closed surface vanishes.
+        let net: [f64; 3] = std::array::from_fn(|d| f.iter().map(|v| v[d]).sum());
+        assert!(
+            net.iter().all(|c| c.abs() < 1e-12 * scale * x.len() as f64),
+            "{net:?}"
+        );
     }
 
     #[test]

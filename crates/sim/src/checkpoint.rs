@@ -28,6 +28,9 @@ struct CheckpointHeader {
     vertices: usize,
     populations: usize,
     state: RunState,
+    /// The volume control's pressure ([`crate::coupled::VolumeControl`]; 0 when it is off).
+    #[serde(default)]
+    volume_pressure: f64,
 }
 
 pub(crate) fn write_checkpoint<T: Real>(
@@ -47,6 +50,7 @@ pub(crate) fn write_checkpoint<T: Real>(
         vertices: sim.capsule.x.len(),
         populations: raw_len,
         state: state.clone(),
+        volume_pressure: sim.capsule.volume.pressure,
     };
     let json = serde_json::to_vec(&header).expect("checkpoint header serialises");
     let mut b = Vec::with_capacity(64 + json.len() + 48 * header.vertices + 8 * raw_len);
@@ -122,9 +126,16 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, AnyCoupled, RunState), 
     let mut sim = AnyCoupled::new(&geom, &cfg.fluid, container)?;
     let data = &body[16 + hlen..];
     let (nv, np, t) = (header.vertices, header.populations, header.time);
+    let p = header.volume_pressure;
     match &mut sim {
-        AnyCoupled::F64(s) => restore(s, data, nv, np, header.precision, t, &path)?,
-        AnyCoupled::F32(s) => restore(s, data, nv, np, header.precision, t, &path)?,
+        AnyCoupled::F64(s) => {
+            restore(s, data, nv, np, header.precision, t, &path)?;
+            s.capsule.volume.pressure = p;
+        }
+        AnyCoupled::F32(s) => {
+            restore(s, data, nv, np, header.precision, t, &path)?;
+            s.capsule.volume.pressure = p;
+        }
     }
     Ok((cfg, sim, header.state))
 }

@@ -244,7 +244,23 @@ pub struct ContainerConfig {
     /// Stiffness of that repulsion (force per node per node of approach).
     #[serde(default = "default_wall_stiffness")]
     pub wall_stiffness: f64,
+    /// The volume control's integral time T (steps; 0: off, the volume penalty alone). With
+    /// it, the pressure `p_I`, which grows by `-kappa_v (V - V0)/V0 / T` each step, loads the
+    /// membrane besides the penalty, so a lasting volume error is driven to zero in about
+    /// `T (1 + 1/(3 kappa_v))` steps (see docs/simulation.md, "The volume penalty and the
+    /// volume dip"). Not written when 0, so configs without it keep their sweep hashes.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub volume_control_time: f64,
 }
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// The shortest volume-control time allowed, in units of the capsule's acoustic time
+/// `R0 / c_s`: the interior's pressure must follow the control rather than lag behind it
+/// (measured stable down to 0.4 of it; `crates/sim/tests/validation.rs` tests the minimum).
+pub const MIN_VOLUME_CONTROL_TIME: f64 = 1.0;
 
 fn default_wall_range() -> f64 {
     1.0
@@ -292,6 +308,7 @@ impl ContainerConfig {
             external_force: [0.0; 3],
             wall_range: default_wall_range(),
             wall_stiffness: default_wall_stiffness(),
+            volume_control_time: 0.0,
         }
     }
 
@@ -395,6 +412,24 @@ impl ContainerConfig {
             return err(
                 "wall_stiffness",
                 format!("must lie in [0, 1], got {}", self.wall_stiffness),
+            );
+        }
+        let t = self.volume_control_time;
+        let t_min = MIN_VOLUME_CONTROL_TIME * self.radius * 3f64.sqrt();
+        if !(t.is_finite() && (t == 0.0 || (t_min..=1e9).contains(&t))) {
+            return err(
+                "volume_control_time",
+                format!(
+                    "must be 0 (off) or lie in [{t_min:.1}, 1e9] steps (from \
+                     {MIN_VOLUME_CONTROL_TIME} acoustic time R0/c_s of this capsule), got {}",
+                    fmt_value(t)
+                ),
+            );
+        }
+        if t > 0.0 && self.kappa_v == 0.0 {
+            return err(
+                "volume_control_time",
+                "needs kappa_v > 0 (the control's gain is kappa_v / T)".into(),
             );
         }
         for (a, v) in self.external_force.iter().enumerate() {

@@ -48,8 +48,37 @@ pub struct Capsule {
     pub contacts: usize,
     /// The wall's short-range repulsion (see [`WallRepulsion`]).
     pub wall: WallRepulsion,
+    /// The volume control (see [`VolumeControl`]).
+    pub volume: VolumeControl,
     edges: Vec<Edge>,
     dihedral: Vec<f64>,
+}
+
+/// The volume penalty's integral part: a uniform pressure `p` on the membrane that grows by
+/// `-kappa_V (V - V0)/V0 / T` each step (the penalty `-kappa_V (V - V0)/V0` is its
+/// proportional part). The lattice Boltzmann fluid inside is weakly compressible
+/// (`p = c_s^2 rho`) and the coupling lets a little fluid through the membrane, so the penalty
+/// alone holds a squeezed capsule below V0 by `P / (c_s^2 + kappa_V)` for a tension pressure
+/// P; the integral part takes that load instead, and the volume returns to V0.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct VolumeControl {
+    /// Integral time T in steps (0: off).
+    pub time: f64,
+    /// The pressure `p` now (energy / volume; positive outward).
+    pub pressure: f64,
+}
+
+impl VolumeControl {
+    /// Adds the pressure's forces for the positions `x` whose volume is `volume`, then
+    /// advances the pressure by that volume's error.
+    fn apply(&mut self, membrane: &Membrane, x: &[[f64; 3]], volume: f64, f: &mut [[f64; 3]]) {
+        if self.time == 0.0 {
+            return;
+        }
+        membrane.add_pressure(x, self.pressure, f);
+        let v0 = membrane.reference_volume();
+        self.pressure -= membrane.moduli().kappa_v * (volume - v0) / v0 / self.time;
+    }
 }
 
 /// Wall-clock seconds spent in each phase of [`Coupled::step`], summed over the steps (the
@@ -267,6 +296,10 @@ impl<T: Real> Coupled<T> {
                 range: c.wall_range,
                 stiffness: c.wall_stiffness,
             },
+            volume: VolumeControl {
+                time: c.volume_control_time,
+                pressure: 0.0,
+            },
             dihedral: vec![0.0; edges.len()],
             edges,
         };
@@ -309,11 +342,12 @@ impl<T: Real> Coupled<T> {
         // The membrane forces and the window (which depends on the positions only) are
         // independent: compute them side by side.
         let (window, fluid, fitted) = (&mut self.window, &mut self.fluid, self.fitted);
-        let (x, f, membrane) = (&cap.x, &mut cap.f, &cap.membrane);
+        let (x, f, membrane, volume) = (&cap.x, &mut cap.f, &cap.membrane, &mut cap.volume);
         let (wall, geom) = (cap.wall, fluid.geometry().clone());
         let (energies, ()) = rayon::join(
             || {
                 let e = membrane.forces(x, f);
+                volume.apply(membrane, x, e.mesh_volume, f);
                 wall.add(&geom, x, f);
                 if cap.external != [0.0; 3] {
                     for f in f.iter_mut() {

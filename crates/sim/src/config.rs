@@ -244,23 +244,25 @@ pub struct ContainerConfig {
     /// Stiffness of that repulsion (force per node per node of approach).
     #[serde(default = "default_wall_stiffness")]
     pub wall_stiffness: f64,
-    /// The volume control's integral time T (steps; 0: off, the volume penalty alone). With
-    /// it, the pressure `p_I`, which grows by `-kappa_v (V - V0)/V0 / T` each step, loads the
-    /// membrane besides the penalty, so a lasting volume error is driven to zero in about
-    /// `T (1 + 1/(3 kappa_v))` steps (see docs/simulation.md, "The volume penalty and the
-    /// volume dip"). Not written when 0, so configs without it keep their sweep hashes.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub volume_control_time: f64,
+    /// The volume control's integral time T (steps; 0: off, the volume penalty alone; absent:
+    /// twice [`min_volume_control_time`]). With it, the pressure `p_I`, which grows by
+    /// `-kappa_v (V - V0)/V0 / T` each step, loads the membrane besides the penalty, so a
+    /// lasting volume error is driven to zero in about `T (1 + 1/(3 kappa_v))` steps (see
+    /// docs/simulation.md, "The volume penalty and the volume dip").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub volume_control_time: Option<f64>,
 }
 
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
+/// The shortest volume-control time allowed for a capsule of radius `r0` in a fluid of
+/// relaxation time `tau`: the longer of its acoustic time `R0 / c_s` and a tenth of its
+/// interior's viscous time `R0^2 / nu`. The control must be slower than the interior's
+/// pressure waves and than their damping; below about half this time an inflated capsule at
+/// rest rings up at tau = 0.6, and at tau >= 0.75 it stays stable down to a quarter of it
+/// (`crates/sim/tests/validation.rs` runs it at the minimum).
+pub fn min_volume_control_time(r0: f64, tau: f64) -> f64 {
+    let nu = (tau - 0.5) / 3.0;
+    (r0 * 3f64.sqrt()).max(0.1 * r0 * r0 / nu)
 }
-
-/// The shortest volume-control time allowed, in units of the capsule's acoustic time
-/// `R0 / c_s`: the interior's pressure must follow the control rather than lag behind it
-/// (measured stable down to 0.4 of it; `crates/sim/tests/validation.rs` tests the minimum).
-pub const MIN_VOLUME_CONTROL_TIME: f64 = 1.0;
 
 fn default_wall_range() -> f64 {
     1.0
@@ -308,7 +310,18 @@ impl ContainerConfig {
             external_force: [0.0; 3],
             wall_range: default_wall_range(),
             wall_stiffness: default_wall_stiffness(),
-            volume_control_time: 0.0,
+            volume_control_time: None,
+        }
+    }
+
+    /// The volume control's integral time in a fluid of relaxation time `tau` (0: off):
+    /// the config's, or twice [`min_volume_control_time`] where it names none (none at all
+    /// without a volume penalty to integrate).
+    pub fn volume_control_time(&self, tau: f64) -> f64 {
+        match self.volume_control_time {
+            Some(t) => t,
+            None if self.kappa_v == 0.0 => 0.0,
+            None => 2.0 * min_volume_control_time(self.radius, tau),
         }
     }
 
@@ -345,8 +358,8 @@ impl ContainerConfig {
         [x, yc, zc]
     }
 
-    /// Range checks against the geometry.
-    pub fn validate(&self, geom: &Geometry) -> Result<(), ConfigError> {
+    /// Range checks against the geometry and the fluid's relaxation time `tau`.
+    pub fn validate(&self, geom: &Geometry, tau: f64) -> Result<(), ConfigError> {
         let err = |key: &str, msg: String| Err(ConfigError::new(format!("container.{key}"), msg));
         // Largest radius that fits the outer channel with two nodes to spare.
         let cross = match geom.duct {
@@ -414,22 +427,23 @@ impl ContainerConfig {
                 format!("must lie in [0, 1], got {}", self.wall_stiffness),
             );
         }
-        let t = self.volume_control_time;
-        let t_min = MIN_VOLUME_CONTROL_TIME * self.radius * 3f64.sqrt();
+        let t = self.volume_control_time(tau);
+        let t_min = min_volume_control_time(self.radius, tau);
         if !(t.is_finite() && (t == 0.0 || (t_min..=1e9).contains(&t))) {
             return err(
                 "volume_control_time",
                 format!(
-                    "must be 0 (off) or lie in [{t_min:.1}, 1e9] steps (from \
-                     {MIN_VOLUME_CONTROL_TIME} acoustic time R0/c_s of this capsule), got {}",
+                    "must be 0 (off) or lie in [{t_min:.1}, 1e9] steps (for this capsule and \
+                     tau, the longer of R0/c_s and 0.1 R0^2/nu), got {}",
                     fmt_value(t)
                 ),
             );
         }
-        if t > 0.0 && self.kappa_v == 0.0 {
+        if self.volume_control_time.is_some_and(|t| t > 0.0) && self.kappa_v == 0.0 {
             return err(
                 "volume_control_time",
-                "needs kappa_v > 0 (the control's gain is kappa_v / T)".into(),
+                "needs kappa_v > 0 (the control's gain is kappa_v / T); set it to 0 for none"
+                    .into(),
             );
         }
         for (a, v) in self.external_force.iter().enumerate() {
@@ -667,7 +681,7 @@ impl RunConfig {
             ));
         }
         if let Some(c) = &self.container {
-            c.validate(&geom)?;
+            c.validate(&geom, self.fluid.tau)?;
         }
         Ok(geom)
     }

@@ -247,8 +247,8 @@ impl<T: Real> Coupled<T> {
         fluid_cfg: &FluidConfig,
         c: &ContainerConfig,
     ) -> Result<Self, SimError> {
-        c.validate(geom)?;
         let coll = fluid_cfg.validate()?;
+        c.validate(geom, fluid_cfg.tau)?;
         if fluid_cfg.precision != precision_of::<T>() {
             return Err(squeeze_lattice::ConfigError::new(
                 "fluid.precision",
@@ -297,7 +297,7 @@ impl<T: Real> Coupled<T> {
                 stiffness: c.wall_stiffness,
             },
             volume: VolumeControl {
-                time: c.volume_control_time,
+                time: c.volume_control_time(fluid_cfg.tau),
                 pressure: 0.0,
             },
             dihedral: vec![0.0; edges.len()],

@@ -165,6 +165,64 @@ fn resume_is_bit_identical_whatever_the_thread_count() {
 }
 
 #[test]
+fn a_run_with_volume_control_resumes_bit_identical() {
+    // The control's pressure is state: a resumed run must carry it on exactly.
+    let text = SMALL.replace(
+        "release_distance = 6.0",
+        "release_distance = 6.0\nvolume_control_time = 20.0",
+    );
+    let cfg = RunConfig::from_toml(&text).unwrap();
+    let full = tmp("vc-full");
+    let s = run_in(&cfg, &full, Start::Fresh, 2).unwrap();
+    let part = tmp("vc-part");
+    std::fs::create_dir_all(&part).unwrap();
+    std::fs::copy(full.join("checkpoint.bin"), part.join("checkpoint.bin")).unwrap();
+    let r = run_in(&cfg, &part, Start::Resume, 1).unwrap();
+    assert_eq!((r.resumed_from, r.steps), (Some(200), 400));
+    assert!(
+        std::fs::read(full.join("timeseries.csv")).unwrap()
+            == std::fs::read(part.join("timeseries.csv")).unwrap(),
+        "timeseries differ"
+    );
+    assert_eq!(s.final_com, r.final_com);
+    // It moves the run (so the test above is not of a control that does nothing).
+    let off = run_in(
+        &RunConfig::from_toml(SMALL).unwrap(),
+        &part,
+        Start::Fresh,
+        1,
+    )
+    .unwrap();
+    assert_ne!(off.final_com, s.final_com);
+    // Bad values name the key and the range (R0 = 3, tau = 1: from 0.1 R0^2 / nu = 5.4 steps).
+    for (bad, kappa_v) in [
+        ("-1", "1"),
+        ("nan", "1"),
+        ("5", "1"),
+        ("2e9", "1"),
+        ("20", "0"),
+    ] {
+        let t = SMALL.replace(
+            "release_distance = 6.0",
+            &format!("release_distance = 6.0\nvolume_control_time = {bad}\nkappa_v = {kappa_v}"),
+        );
+        let e = RunConfig::from_toml(&t)
+            .and_then(|c| c.validate().map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("container.volume_control_time"), "{bad}: {e}");
+        let range = if kappa_v == "0" {
+            "kappa_v > 0"
+        } else {
+            "[5.4, 1e9]"
+        };
+        assert!(e.contains(range), "{bad}: {e}");
+    }
+    let _ = std::fs::remove_dir_all(&full);
+    let _ = std::fs::remove_dir_all(&part);
+}
+
+#[test]
 fn an_f32_run_resumes_bit_identical() {
     let text = SMALL
         .replace(

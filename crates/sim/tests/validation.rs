@@ -1,5 +1,6 @@
 //! The coupling against laws that need whole runs.
 
+use squeeze_sim::config::min_volume_control_time;
 use squeeze_sim::validation::inflated_capsule_at_rest;
 use squeeze_sim::ContainerConfig;
 
@@ -16,6 +17,8 @@ fn an_inflated_capsule_is_compressed_then_leaks_by_its_permeability() {
     let run = |faces: usize, tau: f64| {
         let mut c = ContainerConfig::with_radius(4.0);
         c.faces = faces;
+        // The penalty alone: the laws of the volume it lets go.
+        c.volume_control_time = Some(0.0);
         let r = inflated_capsule_at_rest(&c, tau, 20, 1.01, 6000).unwrap();
         let mu = (tau - 0.5) / 3.0;
         println!(
@@ -48,4 +51,51 @@ fn an_inflated_capsule_is_compressed_then_leaks_by_its_permeability() {
         (mesh - 1.0).abs() < 0.03,
         "rate with 1280 faces / 320: {mesh}"
     );
+}
+
+/// The volume control (`container.volume_control_time` T) against its law. In the balance
+/// above, the control's pressure `p` adds to the interior's push: the share kept is
+/// `h (1 + p / (c_s^2 delta_start))` with h the compression's share, and `p` falls by
+/// `kappa_V delta / T` a step, so the inflation decays at the rate `kappa_V h / (c_s^2 T)`
+/// besides the leak's (measured without the control on the same run). Stable from the shortest
+/// T allowed (`min_volume_control_time`) at tau 0.6 to 2.
+#[test]
+fn the_volume_control_returns_an_inflated_capsule_to_v0_at_its_rate() {
+    let at = |t: f64, tau: f64, steps: u64| {
+        let mut c = ContainerConfig::with_radius(4.0);
+        c.faces = 320;
+        c.volume_control_time = Some(t);
+        inflated_capsule_at_rest(&c, tau, 20, 1.01, steps).unwrap()
+    };
+    let t = 200.0;
+    let (with, without) = (at(t, 1.0, 1200), at(0.0, 1.0, 1200));
+    let predicted = with.held_by_compression / (t / 3.0) + without.leak_rate;
+    // The control's decay, from the first sample (the compression done) to the eighth (kept
+    // about a fifth of that): later the interior's excess mass, which leaks out at the leak's
+    // slower rate, holds the volume a little below V0 for a while (about 2 % of the
+    // inflation).
+    let ((k0, a), (k1, b)) = (with.history[0], with.history[7]);
+    let rate = (a / b).ln() / (k1 - k0) as f64;
+    println!(
+        "T {t}: rate {rate:.4e} per step, predicted {predicted:.4e} (leak alone {:.4e}); kept {:?}",
+        without.leak_rate, &with.history
+    );
+    assert!(
+        (rate / predicted - 1.0).abs() < 0.05,
+        "rate {rate:.4e} against {predicted:.4e}"
+    );
+    let undershoot = with.history.iter().fold(0.0f64, |m, &(_, k)| m.min(k));
+    assert!(undershoot > -0.05, "{undershoot}");
+    for tau in [0.6, 1.0, 2.0] {
+        let t_min = min_volume_control_time(4.0, tau);
+        let r = at(t_min, tau, 1500);
+        let worst = r.history.iter().fold(0.0f64, |a, &(_, k)| a.max(k.abs()));
+        let last = r.history.last().unwrap().1;
+        println!("T {t_min:.2}, tau {tau}: largest share kept {worst:.3e}, at the end {last:.3e}");
+        assert!(
+            worst < 0.5 && last.abs() < 0.05,
+            "tau {tau}: {:?}",
+            r.history
+        );
+    }
 }

@@ -15,13 +15,16 @@ lattice force units), kappa_A = (kappa_s + 2 kappa_alpha)/3, overdamped criterio
 the capsule is F_m V (the body force on the capsule's volume) or F_m nx pi d^2 (the pressure drop
 of the whole period on a capsule that plugs the neck).
 
-usage: "$(bash scripts/figures-env.sh)" scripts/paper-figures.py   (matplotlib in a venv)
+usage: "$(bash scripts/figures-env.sh)" scripts/paper-figures.py [DIR]   (matplotlib in a venv)
+DIR: the collected runs (default results/paper-runs; results/paper-runs-penalty for the runs
+with the volume penalty alone); the figures are written there.
 """
 import csv
 import json
 import math
 import os
 import subprocess
+import sys
 
 import matplotlib
 
@@ -29,7 +32,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-runs_dir = os.path.join(root, "results", "paper-runs")
+runs_dir = sys.argv[1] if len(sys.argv) > 1 else os.path.join(root, "results", "paper-runs")
 out = runs_dir
 
 runs = []

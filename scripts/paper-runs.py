@@ -2,21 +2,23 @@
 """Collects finished paper runs into results/paper-runs: each run's summary.json, its
 timeseries.csv thinned to every 1000 steps, its plots and the squeeze commit that ran it
 (commit.txt); then writes table.md over every run collected there (outcome, v_free, v_min,
-passage time, steps, volume drift at the end and the largest during the run, commit).
+passage time, steps, volume drift at the end and the largest during the run, the volume
+control's time, commit).
 
-usage: scripts/paper-runs.py RUNS_DIR COMMIT
-RUNS_DIR holds one folder per run, named after its config in examples/paper/, run by COMMIT.
+usage: scripts/paper-runs.py RUNS_DIR COMMIT [OUT]
+RUNS_DIR holds one folder per run, named after its config in examples/paper/, run by COMMIT;
+OUT defaults to results/paper-runs.
 """
 import json
 import os
 import shutil
 import sys
 
-if len(sys.argv) != 3:
+if len(sys.argv) not in (3, 4):
     sys.exit(__doc__)
 runs, commit = sys.argv[1], sys.argv[2]
 root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-out = os.path.join(root, "results", "paper-runs")
+out = sys.argv[3] if len(sys.argv) == 4 else os.path.join(root, "results", "paper-runs")
 os.makedirs(out, exist_ok=True)
 for name in sorted(os.listdir(runs)):
     src = os.path.join(runs, name)
@@ -51,11 +53,19 @@ for name in sorted(os.listdir(out)):
     f = c["fluid"]["body_force"][0]
     g = s["geometry"]
     fmt = lambda v, p="%.3e": "—" if v is None else p % v
+    # The volume control: off before physics version 4; absent there means the default.
+    t = c["container"].get("volume_control_time")
+    if t is None:
+        t = "off" if s.get("physics_version", 0) < 4 else "default"
+    elif t == 0:
+        t = "off"
+    else:
+        t = "%g" % t
     rows.append(
         (
             f,
             r0,
-            "| %s | %d × %d × %d | %g | %.3f | %g | **%s** | %s | %s | %s | %d | %+.2f %% | %.2f %% | %s |"
+            "| %s | %d × %d × %d | %g | %.3f | %g | **%s** | %s | %s | %s | %d | %+.2f %% | %.2f %% | %s | %s |"
             % (
                 name,
                 g["nx"],
@@ -76,6 +86,7 @@ for name in sorted(os.listdir(out)):
                 s["steps"],
                 100 * s["volume_drift"],
                 100 * s["max_volume_drift"],
+                t,
                 run_commit,
             ),
         )
@@ -87,11 +98,11 @@ with open(os.path.join(out, "table.md"), "w") as t:
         "interpolated walls); the squeeze commit that ran each is in its row.\n"
         "Each: `squeeze run examples/paper/NAME.toml --out out/paper/NAME` (run here with "
         "`vtk_interval = 0`); collect runs and regenerate this table with "
-        "`scripts/paper-runs.py RUNS_DIR COMMIT`.\n\n"
+        "`scripts/paper-runs.py RUNS_DIR COMMIT [OUT]`.\n\n"
     )
     t.write(
-        "| run | grid | R0 | d/R0 | F_m | outcome | v_free | v_min | passage time | steps | volume drift (end) | largest drift | commit |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "| run | grid | R0 | d/R0 | F_m | outcome | v_free | v_min | passage time | steps | volume drift (end) | largest drift | volume control T | commit |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     )
     for _, _, line in rows:
         t.write(line + "\n")

@@ -610,6 +610,10 @@ pub struct CoupledSummary {
     pub volume_drift: f64,
     /// Largest |V - V0|/V0 over the samples.
     pub max_volume_drift: f64,
+    /// The volume control's integral time in steps (0: off), as run (the config's or the
+    /// default), and its pressure at the end.
+    pub volume_control_time: f64,
+    pub volume_control_pressure: f64,
     pub unstable: Option<UnstableInfo>,
     /// Million fluid-node updates per second since this process started or resumed the run.
     pub mlups: f64,
@@ -909,6 +913,8 @@ fn run_on<T: Real>(
         volume0: state.volume0,
         volume_drift: (vol - state.volume0) / state.volume0,
         max_volume_drift: state.max_volume_drift,
+        volume_control_time: sim.capsule.volume.time,
+        volume_control_pressure: sim.capsule.volume.pressure,
         unstable: info,
         mlups: sim.fluid.n_fluid() as f64 * (steps - t0) as f64 / secs.max(1e-9) / 1e6,
         wall_seconds: secs,

@@ -16,8 +16,8 @@ the capsule is F_m V (the body force on the capsule's volume) or F_m nx pi d^2 (
 of the whole period on a capsule that plugs the neck).
 
 usage: "$(bash scripts/figures-env.sh)" scripts/paper-figures.py [DIR]   (matplotlib in a venv)
-DIR: the collected runs (default results/paper-runs; results/paper-runs-penalty for the runs
-with the volume penalty alone); the figures are written there.
+DIR: the collected runs (default results/paper-runs; results/paper-runs-volume-control for the
+runs with the volume control); the figures are written there.
 """
 import csv
 import json

@@ -13,14 +13,12 @@ use crate::coupled::{precision_of, AnyCoupled, Coupled, RunState};
 use crate::SimError;
 
 pub(crate) const CHECKPOINT: &str = "checkpoint.bin";
-/// Version 4: written by the physics of [`crate::PHYSICS_VERSION`] 4 (the volume control on
-/// by default). Version 3 files (interpolated walls, wall repulsion, the stuck rule's state)
-/// resume with the physics they were written by: a container without
-/// `volume_control_time` there meant none. Version 2 files come from the staircase walls (a
-/// config without `walls` there meant the staircase), version 1 files hold the vertices in the
-/// icosphere's own order: neither can be resumed.
-const MAGIC: &[u8; 8] = b"SQZCKPT4";
-const MAGIC_3: &[u8; 8] = b"SQZCKPT3";
+/// Version 3: written by the physics of [`crate::PHYSICS_VERSION`] 3 (interpolated walls, wall
+/// repulsion, the stuck rule's state; the volume control's pressure, where a file has none, is
+/// 0). Version 2 files come from the staircase walls (a config without `walls` there meant the
+/// staircase), version 1 files hold the vertices in the icosphere's own order: neither can be
+/// resumed.
+const MAGIC: &[u8; 8] = b"SQZCKPT3";
 const MAGIC_OLD: [&[u8; 8]; 2] = [b"SQZCKPT1", b"SQZCKPT2"];
 
 #[derive(Serialize, Deserialize)]
@@ -95,10 +93,9 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, AnyCoupled, RunState), 
              cannot resume it (start the run again)",
         ));
     }
-    if b.len() < 24 || (&b[..8] != MAGIC && &b[..8] != MAGIC_3) {
+    if b.len() < 24 || &b[..8] != MAGIC {
         return Err(bad_checkpoint(&path, "wrong magic"));
     }
-    let version_3 = &b[..8] == MAGIC_3;
     let (body, tail) = b.split_at(b.len() - 8);
     if fnv1a(body) != u64::from_le_bytes(tail.try_into().expect("8 bytes")) {
         return Err(bad_checkpoint(
@@ -119,13 +116,8 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, AnyCoupled, RunState), 
             ))
         }
     };
-    let mut header: CheckpointHeader = serde_json::from_slice(&body[16..16 + hlen])
+    let header: CheckpointHeader = serde_json::from_slice(&body[16..16 + hlen])
         .map_err(|e| bad_checkpoint(&path, &e.to_string()))?;
-    if version_3 {
-        if let Some(c) = header.config.container.as_mut() {
-            c.volume_control_time.get_or_insert(0.0);
-        }
-    }
     let cfg = header.config;
     let geom = cfg.validate()?;
     let container = cfg

@@ -244,13 +244,17 @@ pub struct ContainerConfig {
     /// Stiffness of that repulsion (force per node per node of approach).
     #[serde(default = "default_wall_stiffness")]
     pub wall_stiffness: f64,
-    /// The volume control's integral time T (steps; 0: off, the volume penalty alone; absent:
-    /// twice [`min_volume_control_time`]). With it, the pressure `p_I`, which grows by
-    /// `-kappa_v (V - V0)/V0 / T` each step, loads the membrane besides the penalty, so a
-    /// lasting volume error is driven to zero in about `T (1 + 1/(3 kappa_v))` steps (see
-    /// docs/simulation.md, "The volume penalty and the volume dip").
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub volume_control_time: Option<f64>,
+    /// The volume control's integral time T (steps; 0, the default: off, the volume penalty
+    /// alone). With it, the pressure `p_I`, which grows by `-kappa_v (V - V0)/V0 / T` each
+    /// step, loads the membrane besides the penalty, so a lasting volume error is driven to
+    /// zero in about `T (1 + 1/(3 kappa_v))` steps (see docs/simulation.md, "The volume
+    /// control"). Not written when 0, so configs without it keep their sweep hashes.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub volume_control_time: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// The shortest volume-control time allowed for a capsule of radius `r0` in a fluid of
@@ -310,18 +314,7 @@ impl ContainerConfig {
             external_force: [0.0; 3],
             wall_range: default_wall_range(),
             wall_stiffness: default_wall_stiffness(),
-            volume_control_time: None,
-        }
-    }
-
-    /// The volume control's integral time in a fluid of relaxation time `tau` (0: off):
-    /// the config's, or twice [`min_volume_control_time`] where it names none (none at all
-    /// without a volume penalty to integrate).
-    pub fn volume_control_time(&self, tau: f64) -> f64 {
-        match self.volume_control_time {
-            Some(t) => t,
-            None if self.kappa_v == 0.0 => 0.0,
-            None => 2.0 * min_volume_control_time(self.radius, tau),
+            volume_control_time: 0.0,
         }
     }
 
@@ -427,7 +420,7 @@ impl ContainerConfig {
                 format!("must lie in [0, 1], got {}", self.wall_stiffness),
             );
         }
-        let t = self.volume_control_time(tau);
+        let t = self.volume_control_time;
         let t_min = min_volume_control_time(self.radius, tau);
         if !(t.is_finite() && (t == 0.0 || (t_min..=1e9).contains(&t))) {
             return err(
@@ -439,7 +432,7 @@ impl ContainerConfig {
                 ),
             );
         }
-        if self.volume_control_time.is_some_and(|t| t > 0.0) && self.kappa_v == 0.0 {
+        if t > 0.0 && self.kappa_v == 0.0 {
             return err(
                 "volume_control_time",
                 "needs kappa_v > 0 (the control's gain is kappa_v / T); set it to 0 for none"

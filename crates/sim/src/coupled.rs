@@ -297,7 +297,7 @@ impl<T: Real> Coupled<T> {
                 stiffness: c.wall_stiffness,
             },
             volume: VolumeControl {
-                time: c.volume_control_time(fluid_cfg.tau),
+                time: c.volume_control_time,
                 pressure: 0.0,
             },
             dihedral: vec![0.0; edges.len()],
@@ -610,8 +610,7 @@ pub struct CoupledSummary {
     pub volume_drift: f64,
     /// Largest |V - V0|/V0 over the samples.
     pub max_volume_drift: f64,
-    /// The volume control's integral time in steps (0: off), as run (the config's or the
-    /// default), and its pressure at the end.
+    /// The volume control's integral time in steps (0: off) and its pressure at the end.
     pub volume_control_time: f64,
     pub volume_control_pressure: f64,
     pub unstable: Option<UnstableInfo>,

@@ -187,18 +187,20 @@ fn a_run_with_volume_control_resumes_bit_identical() {
     assert_eq!(s.final_com, r.final_com);
     assert_eq!((s.volume_control_time, r.volume_control_time), (20.0, 20.0));
     assert_eq!(s.volume_control_pressure, r.volume_control_pressure);
-    // Without the key the default runs, twice the shortest time allowed, and the time moves
-    // the run (so the test above is not of a control that does nothing).
-    let default = run_in(
+    // The control moves the run (so the test above is not of a control that does nothing);
+    // without the key it is off.
+    let off = run_in(
         &RunConfig::from_toml(SMALL).unwrap(),
         &part,
         Start::Fresh,
         1,
     )
     .unwrap();
-    assert_ne!(default.final_com, s.final_com);
-    let t_min = squeeze_sim::config::min_volume_control_time(3.0, cfg.fluid.tau);
-    assert_eq!(default.volume_control_time, 2.0 * t_min);
+    assert_ne!(off.final_com, s.final_com);
+    assert_eq!(
+        (off.volume_control_time, off.volume_control_pressure),
+        (0.0, 0.0)
+    );
     // Bad values name the key and the range (R0 = 3, tau = 1: from 0.1 R0^2 / nu = 5.4 steps).
     for (bad, kappa_v) in [
         ("-1", "1"),

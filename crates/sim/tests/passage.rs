@@ -96,7 +96,7 @@ fn bundled_quick_example_squeezes_and_passes() {
     let dir = std::env::temp_dir().join(format!("squeeze-quick-{}", std::process::id()));
     let s = run_coupled(&cfg, &dir, Start::Fresh, &mut |_| {}).unwrap();
     assert_eq!(s.outcome, "pass", "{}", s.stop_rule);
-    // Measured: v_min = 0.47 v_free, area up by 10.7 % in the bore, volume back to +0.02 %.
+    // Measured: v_min = 0.46 v_free, area up by 9.2 % in the bore, volume back to +0.06 %.
     let v_min = s.v_min.unwrap();
     assert!(v_min > 0.2 * s.v_free, "v_min {v_min} vs free {}", s.v_free);
     let series = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();

@@ -580,13 +580,8 @@ impl Membrane {
     pub fn add_pressure(&self, positions: &[[f64; 3]], p: f64, forces: &mut [[f64; 3]]) {
         self.assert_len(positions);
         assert_eq!(forces.len(), self.reference.len(), "forces length");
-        let s = p / 6.0;
         for face in &self.faces {
-            let [ia, ib, ic] = face.map(|i| i as usize);
-            let (a, b, c) = (positions[ia], positions[ib], positions[ic]);
-            axpy(&mut forces[ia], s, cross(b, c));
-            axpy(&mut forces[ib], s, cross(c, a));
-            axpy(&mut forces[ic], s, cross(a, b));
+            add_volume_gradient(positions, face, p, forces);
         }
     }
 
@@ -1097,16 +1092,12 @@ impl Membrane {
             let pa = ka * (area - self.a0) / self.a0; // dE/dA
             if pv != 0.0 || pa != 0.0 || kl != 0.0 {
                 for (face, r) in self.faces.iter().zip(&self.ref_faces) {
-                    let [ia, ib, ic] = face.map(|i| i as usize);
-                    let (a, b, c) = (x[ia], x[ib], x[ic]);
                     if pv != 0.0 {
-                        let s = -pv / 6.0;
-                        axpy(&mut f[ia], s, cross(b, c));
-                        axpy(&mut f[ib], s, cross(c, a));
-                        axpy(&mut f[ic], s, cross(a, b));
+                        add_volume_gradient(x, face, -pv, f);
                     }
                     let mut t = pa;
                     if kl != 0.0 {
+                        let [a, b, c] = face.map(|i| x[i as usize]);
                         let af = 0.5 * norm(cross(sub(b, a), sub(c, a)));
                         t += kl * (af - r.area0) / r.area0;
                     }
@@ -1149,6 +1140,17 @@ fn pick(e: &Energies, term: Term) -> f64 {
         Term::Area => e.area,
         Term::AreaLocal => e.area_local,
     }
+}
+
+/// `f += s * dV_face/dx` for the face's three vertices (`dV/dx_a = (b x c)/6`, cyclically).
+#[inline]
+fn add_volume_gradient(x: &[[f64; 3]], face: &[u32; 3], s: f64, f: &mut [[f64; 3]]) {
+    let [ia, ib, ic] = face.map(|i| i as usize);
+    let (a, b, c) = (x[ia], x[ib], x[ic]);
+    let s = s / 6.0;
+    axpy(&mut f[ia], s, cross(b, c));
+    axpy(&mut f[ib], s, cross(c, a));
+    axpy(&mut f[ic], s, cross(a, b));
 }
 
 /// `f += s * dA_face/dx` with `dA/dx_a = n̂ × (x_c - x_b) / 2` (and cyclic).

@@ -129,19 +129,14 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, AnyCoupled, RunState), 
     let (nv, np, t) = (header.vertices, header.populations, header.time);
     let p = header.volume_pressure;
     match &mut sim {
-        AnyCoupled::F64(s) => {
-            restore(s, data, nv, np, header.precision, t, &path)?;
-            s.capsule.volume.pressure = p;
-        }
-        AnyCoupled::F32(s) => {
-            restore(s, data, nv, np, header.precision, t, &path)?;
-            s.capsule.volume.pressure = p;
-        }
+        AnyCoupled::F64(s) => restore(s, data, nv, np, header.precision, t, p, &path)?,
+        AnyCoupled::F32(s) => restore(s, data, nv, np, header.precision, t, p, &path)?,
     }
     Ok((cfg, sim, header.state))
 }
 
-/// Fills a fresh run's nodes and populations from a checkpoint's data (after the header).
+/// Fills a fresh run's nodes, volume-control pressure and populations from a checkpoint's
+/// data (after the header) and its header's pressure.
 fn restore<T: Real>(
     sim: &mut Coupled<T>,
     body: &[u8],
@@ -149,8 +144,10 @@ fn restore<T: Real>(
     populations: usize,
     precision: Precision,
     time: u64,
+    volume_pressure: f64,
     path: &Path,
 ) -> Result<(), SimError> {
+    sim.capsule.volume.pressure = volume_pressure;
     let mut pos = 0;
     let width = match precision {
         Precision::F64 => f64::BYTES,

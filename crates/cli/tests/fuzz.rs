@@ -99,7 +99,7 @@ vtk = false
 plots = false
 "#;
 
-const RUN_KEYS: [(&str, &str); 36] = [
+const RUN_KEYS: [(&str, &str); 38] = [
     ("geometry", "nx"),
     ("geometry", "ny"),
     ("geometry", "nz"),
@@ -136,6 +136,8 @@ const RUN_KEYS: [(&str, &str); 36] = [
     ("container", "external_force"),
     ("container", "wall_range"),
     ("container", "wall_stiffness"),
+    ("container", "wall_contact"),
+    ("container", "volume_control_time"),
 ];
 
 /// Sets `table.key = value` in a config text (replacing the line, or adding it to the table).

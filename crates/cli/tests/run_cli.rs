@@ -150,6 +150,16 @@ fn bad_container_values_exit_2_and_name_the_key() {
             "container.position",
         ),
         ("stuck_time = 10.0", "stuck_time = 0.5", "run.stuck_time"),
+        (
+            "radius = 2.0",
+            "radius = 2.0\nwall_contact = 0.7",
+            "container.wall_contact",
+        ),
+        (
+            "radius = 2.0",
+            "radius = 2.0\nwall_contact = -0.01",
+            "container.wall_contact",
+        ),
     ] {
         let cfg = write("bad.toml", &TINY.replace(from, to));
         let (rc, _, stderr) = run(&["run", &cfg, "--out", tmp("bad").to_str().unwrap()]);

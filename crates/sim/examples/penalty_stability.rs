@@ -23,6 +23,8 @@ fn main() {
     let mut c = ContainerConfig::with_radius(r0);
     c.faces = faces as usize;
     c.kappa_v = kappa_v;
+    // The penalty's own stability: the volume control off.
+    c.volume_control_time = Some(0.0);
     let l = (4.0 * r0).ceil() as usize + 4;
     match inflated_capsule_at_rest(&c, tau, l, 1.0005, 2000) {
         Ok(r) => println!(

@@ -13,13 +13,14 @@ use crate::coupled::{precision_of, AnyCoupled, Coupled, RunState};
 use crate::SimError;
 
 pub(crate) const CHECKPOINT: &str = "checkpoint.bin";
-/// Version 3: written by the physics of [`crate::PHYSICS_VERSION`] 3 (interpolated walls, wall
-/// repulsion, the stuck rule's state; the volume control's pressure, where a file has none, is
-/// 0). Version 2 files come from the staircase walls (a config without `walls` there meant the
-/// staircase), version 1 files hold the vertices in the icosphere's own order: neither can be
-/// resumed.
-const MAGIC: &[u8; 8] = b"SQZCKPT3";
-const MAGIC_OLD: [&[u8; 8]; 2] = [b"SQZCKPT1", b"SQZCKPT2"];
+/// Version 4: written by the physics of [`crate::PHYSICS_VERSION`] 4 (interpolated walls, wall
+/// repulsion and contact, the volume control's pressure, the stuck rule's state). Version 3
+/// files come from physics 3, whose configs without `wall_contact` or `volume_control_time`
+/// meant neither; version 2 files from the staircase walls (a config without `walls` there
+/// meant the staircase); version 1 files hold the vertices in the icosphere's own order: none
+/// of them can be resumed.
+const MAGIC: &[u8; 8] = b"SQZCKPT4";
+const MAGIC_OLD: [&[u8; 8]; 3] = [b"SQZCKPT1", b"SQZCKPT2", b"SQZCKPT3"];
 
 #[derive(Serialize, Deserialize)]
 struct CheckpointHeader {
@@ -89,8 +90,8 @@ pub fn read_checkpoint(dir: &Path) -> Result<(RunConfig, AnyCoupled, RunState), 
     if b.len() >= 8 && MAGIC_OLD.iter().any(|m| &b[..8] == *m) {
         return Err(bad_checkpoint(
             &path,
-            "written by an earlier squeeze, whose walls or mesh numbering differ; this one \
-             cannot resume it (start the run again)",
+            "written by an earlier squeeze, whose walls, wall contact, volume control or mesh \
+             numbering differ; this one cannot resume it (start the run again)",
         ));
     }
     if b.len() < 24 || &b[..8] != MAGIC {

@@ -244,18 +244,26 @@ pub struct ContainerConfig {
     /// Stiffness of that repulsion (force per node per node of approach).
     #[serde(default = "default_wall_stiffness")]
     pub wall_stiffness: f64,
-    /// The volume control's integral time T (steps; 0, the default: off, the volume penalty
-    /// alone). With it, the pressure `p_I`, which grows by `-kappa_v (V - V0)/V0 / T` each
-    /// step, loads the membrane besides the penalty, so a lasting volume error is driven to
-    /// zero in about `T (1 + 1/(3 kappa_v))` steps (see docs/simulation.md, "The volume
-    /// control"). Not written when 0, so configs without it keep their sweep hashes.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub volume_control_time: f64,
+    /// Distance from the true wall (nodes) within which a node lies on the wall, which then
+    /// carries the part of the node's force that presses into it (0: none). Interpolated
+    /// walls only.
+    #[serde(default = "default_wall_contact")]
+    pub wall_contact: f64,
+    /// The volume control's integral time T (steps; 0: off, the volume penalty alone; absent,
+    /// the default: [`AUTO_VOLUME_CONTROL`] times [`min_volume_control_time`] when kappa_v >
+    /// 0). With it, the pressure `p_I`, which grows by `-kappa_v (V - V0)/V0 / T` each step,
+    /// loads the membrane besides the penalty, so a lasting volume error is driven to zero in
+    /// about `T (1 + 1/(3 kappa_v))` steps (see docs/simulation.md, "The volume control").
+    /// [`ContainerConfig::volume_control_steps`] gives the T a run uses.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub volume_control_time: Option<f64>,
 }
 
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
+/// The default volume-control time in units of the shortest one allowed: half again as slow
+/// as the stability bound (which the inflated capsule at rest holds down to a quarter of, at
+/// tau >= 0.75), and for the paper's capsules (R0 5.5 to 8.5 at tau = 1) 27 to 65 steps,
+/// short against any passage.
+pub const AUTO_VOLUME_CONTROL: f64 = 1.5;
 
 /// The shortest volume-control time allowed for a capsule of radius `r0` in a fluid of
 /// relaxation time `tau`: the longer of its acoustic time `R0 / c_s` and a tenth of its
@@ -268,6 +276,9 @@ pub fn min_volume_control_time(r0: f64, tau: f64) -> f64 {
     (r0 * 3f64.sqrt()).max(0.1 * r0 * r0 / nu)
 }
 
+fn default_wall_contact() -> f64 {
+    0.05
+}
 fn default_wall_range() -> f64 {
     1.0
 }
@@ -314,7 +325,21 @@ impl ContainerConfig {
             external_force: [0.0; 3],
             wall_range: default_wall_range(),
             wall_stiffness: default_wall_stiffness(),
-            volume_control_time: 0.0,
+            wall_contact: default_wall_contact(),
+            volume_control_time: None,
+        }
+    }
+
+    /// The volume control's time T (steps, 0: off) a run uses at relaxation time `tau`: the
+    /// configured one, or without one [`AUTO_VOLUME_CONTROL`] times the shortest allowed (off
+    /// when kappa_v = 0, where there is no penalty to take the integral of).
+    pub fn volume_control_steps(&self, tau: f64) -> f64 {
+        match self.volume_control_time {
+            Some(t) => t,
+            None if self.kappa_v > 0.0 => {
+                AUTO_VOLUME_CONTROL * min_volume_control_time(self.radius, tau)
+            }
+            None => 0.0,
         }
     }
 
@@ -420,7 +445,16 @@ impl ContainerConfig {
                 format!("must lie in [0, 1], got {}", self.wall_stiffness),
             );
         }
-        let t = self.volume_control_time;
+        if !(self.wall_contact.is_finite() && (0.0..=0.5).contains(&self.wall_contact)) {
+            return err(
+                "wall_contact",
+                format!(
+                    "must lie in [0, 0.5] nodes (0: no contact), got {}",
+                    fmt_value(self.wall_contact)
+                ),
+            );
+        }
+        let t = self.volume_control_time.unwrap_or(0.0);
         let t_min = min_volume_control_time(self.radius, tau);
         if !(t.is_finite() && (t == 0.0 || (t_min..=1e9).contains(&t))) {
             return err(

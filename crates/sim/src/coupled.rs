@@ -295,9 +295,10 @@ impl<T: Real> Coupled<T> {
             wall: WallRepulsion {
                 range: c.wall_range,
                 stiffness: c.wall_stiffness,
+                contact: c.wall_contact,
             },
             volume: VolumeControl {
-                time: c.volume_control_time,
+                time: c.volume_control_steps(fluid_cfg.tau),
                 pressure: 0.0,
             },
             dihedral: vec![0.0; edges.len()],
@@ -356,6 +357,7 @@ impl<T: Real> Coupled<T> {
                         }
                     }
                 }
+                wall.hold(&geom, x, f);
                 e
             },
             || {

@@ -55,9 +55,9 @@ use std::path::{Path, PathBuf};
 /// computes (walls, coupling, membrane terms, stop rules). Sweeps hash it with each point's
 /// config, so points computed by other physics are never reused, and `summary.json` records it.
 /// 3: interpolated walls by default, the membrane's wall repulsion, the stuck rule on the
-/// front's advance and the outcome `undecided`. (The volume control, off unless a config
-/// names it, writes its key into the config it changes.)
-pub const PHYSICS_VERSION: u32 = 3;
+/// front's advance and the outcome `undecided`. 4: the wall contact (`container.wall_contact`)
+/// and the volume control (`container.volume_control_time`) on by default.
+pub const PHYSICS_VERSION: u32 = 4;
 
 pub use config::{ContainerConfig, RunConfig};
 pub use coupled::{run_coupled, AnyCoupled, Coupled, CoupledSummary, Start};

@@ -152,13 +152,13 @@ fn resume_is_bit_identical_whatever_the_thread_count() {
         .to_string();
     assert!(e.contains("checksum"), "{e}");
     // So are those of the earlier formats (another vertex numbering, other walls), by name.
-    for magic in [b"SQZCKPT1", b"SQZCKPT2"] {
+    for magic in [b"SQZCKPT1", b"SQZCKPT2", b"SQZCKPT3"] {
         bytes[..8].copy_from_slice(magic);
         std::fs::write(part.join("checkpoint.bin"), &bytes).unwrap();
         let e = run_in(&cfg, &part, Start::Resume, 1)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("walls or mesh numbering differ"), "{e}");
+        assert!(e.contains("cannot resume it"), "{e}");
     }
     let _ = std::fs::remove_dir_all(&full);
     let _ = std::fs::remove_dir_all(&part);
@@ -188,9 +188,14 @@ fn a_run_with_volume_control_resumes_bit_identical() {
     assert_eq!((s.volume_control_time, r.volume_control_time), (20.0, 20.0));
     assert_eq!(s.volume_control_pressure, r.volume_control_pressure);
     // The control moves the run (so the test above is not of a control that does nothing);
-    // without the key it is off.
+    // 0 turns it off; without the key it runs at AUTO_VOLUME_CONTROL times the shortest time
+    // allowed (R0 = 3, tau = 1: 0.1 R0^2 / nu = 5.4 steps).
+    let off_text = SMALL.replace(
+        "release_distance = 6.0",
+        "release_distance = 6.0\nvolume_control_time = 0",
+    );
     let off = run_in(
-        &RunConfig::from_toml(SMALL).unwrap(),
+        &RunConfig::from_toml(&off_text).unwrap(),
         &part,
         Start::Fresh,
         1,
@@ -201,6 +206,20 @@ fn a_run_with_volume_control_resumes_bit_identical() {
         (off.volume_control_time, off.volume_control_pressure),
         (0.0, 0.0)
     );
+    let auto = run_in(
+        &RunConfig::from_toml(SMALL).unwrap(),
+        &part,
+        Start::Fresh,
+        1,
+    )
+    .unwrap();
+    let t_auto = squeeze_sim::config::AUTO_VOLUME_CONTROL * 5.4;
+    assert!(
+        (auto.volume_control_time - t_auto).abs() < 1e-9,
+        "{}",
+        auto.volume_control_time
+    );
+    assert!(auto.volume_control_pressure != 0.0);
     // Bad values name the key and the range (R0 = 3, tau = 1: from 0.1 R0^2 / nu = 5.4 steps).
     for (bad, kappa_v) in [
         ("-1", "1"),
@@ -384,6 +403,7 @@ fn wall_repulsion_pushes_off_the_true_surface_within_its_range() {
     let rep = WallRepulsion {
         range: 1.0,
         stiffness: 0.1,
+        contact: 0.0,
     };
     let mut cfg = GeometryConfig::constriction(60, 24, 24, 5.5, 20);
     let geom = cfg.resolve().unwrap();
@@ -408,6 +428,62 @@ fn wall_repulsion_pushes_off_the_true_surface_within_its_range() {
     let mut f = vec![[0.0; 3]; 4];
     assert_eq!(rep.add(&stair, &x, &mut f), 0);
     assert!(f.iter().all(|v| *v == [0.0; 3]));
+}
+
+/// The wall contact: a node within `contact` of the true wall loses the part of its force
+/// that presses into the wall and keeps the rest (the tangential part, and a force that pulls
+/// it off the wall whole); a node beyond it and any node with the staircase keep their force.
+#[test]
+fn the_wall_carries_the_inward_load_of_a_node_on_it() {
+    use squeeze_lattice::{GeometryConfig, Walls};
+    use squeeze_sim::WallRepulsion;
+    let rep = WallRepulsion {
+        range: 1.0,
+        stiffness: 0.1,
+        contact: 0.05,
+    };
+    let mut cfg = GeometryConfig::constriction(60, 24, 24, 5.5, 20);
+    let geom = cfg.resolve().unwrap();
+    let (yc, zc) = geom.axis();
+    // On the duct wall at y = -1/2 (0.02 from it), pressed in and sheared; the same node
+    // pulled off the wall; on the bore's wall (0.01 inside r = 5.5, off axis in z) pressed
+    // outward; 0.2 from the duct wall, pressed in (beyond the contact distance).
+    let x = [
+        [5.0, -0.48, zc],
+        [5.0, -0.48, zc],
+        [30.0, yc, zc + 5.49],
+        [5.0, -0.3, zc],
+    ];
+    let f0 = vec![
+        [0.03, -0.2, 0.01],
+        [0.03, 0.2, 0.01],
+        [0.02, 0.01, 0.3],
+        [0.0, -0.2, 0.0],
+    ];
+    let mut f = f0.clone();
+    assert_eq!(rep.hold(&geom, &x, &mut f), 2);
+    let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-12);
+    assert!(close(f[0], [0.03, 0.0, 0.01]), "{:?}", f[0]);
+    assert_eq!(f[1], f0[1]);
+    assert!(close(f[2], [0.02, 0.01, 0.0]), "{:?}", f[2]);
+    assert_eq!(f[3], f0[3]);
+    // What the wall took points into it, and the node's force lost nothing else.
+    let taken: f64 = (0..4)
+        .map(|v| (0..3).map(|a| (f0[v][a] - f[v][a]).abs()).sum::<f64>())
+        .sum();
+    assert!((taken - 0.5).abs() < 1e-12, "{taken}");
+    let off = WallRepulsion {
+        contact: 0.0,
+        ..rep
+    };
+    let mut f = f0.clone();
+    assert_eq!(off.hold(&geom, &x, &mut f), 0);
+    assert_eq!(f, f0);
+    cfg.walls = Some(Walls::Staircase);
+    let stair = cfg.resolve().unwrap();
+    let mut f = f0.clone();
+    assert_eq!(rep.hold(&stair, &x, &mut f), 0);
+    assert_eq!(f, f0);
 }
 
 /// The immersed boundary on the compact population layout: a capsule entering the neck, one

@@ -17,6 +17,8 @@ fn an_inflated_capsule_is_compressed_then_leaks_by_its_permeability() {
     let run = |faces: usize, tau: f64| {
         let mut c = ContainerConfig::with_radius(4.0);
         c.faces = faces;
+        // The penalty alone (the control off): the compression and the leak it measures.
+        c.volume_control_time = Some(0.0);
         let r = inflated_capsule_at_rest(&c, tau, 20, 1.01, 6000).unwrap();
         let mu = (tau - 0.5) / 3.0;
         println!(
@@ -62,7 +64,7 @@ fn the_volume_control_returns_an_inflated_capsule_to_v0_at_its_rate() {
     let at = |t: f64, tau: f64, steps: u64| {
         let mut c = ContainerConfig::with_radius(4.0);
         c.faces = 320;
-        c.volume_control_time = t;
+        c.volume_control_time = Some(t);
         inflated_capsule_at_rest(&c, tau, 20, 1.01, steps).unwrap()
     };
     let t = 200.0;

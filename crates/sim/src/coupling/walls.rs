@@ -102,10 +102,15 @@ impl Window {
 /// wraps the sharp entry edge then carries forces of order 0.6, against 0.03 elsewhere, most of
 /// its kernel lies in the solid, and the fluid there runs away within a few hundred steps
 /// (R0 = 6.5, F_m = 1.5e-4 on the paper's geometry, docs/simulation.md).
+///
+/// `contact` is the distance (nodes) within which a node lies on the wall: there the wall
+/// carries the part of the node's total force that presses into it (the contact's normal
+/// reaction), which is therefore not spread into the fluid (see [`WallRepulsion::hold`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WallRepulsion {
     pub range: f64,
     pub stiffness: f64,
+    pub contact: f64,
 }
 
 impl WallRepulsion {
@@ -122,6 +127,40 @@ impl WallRepulsion {
                 let m = self.stiffness * (self.range - d.max(0.0));
                 for a in 0..3 {
                     f[a] += m * normal[a];
+                }
+            }
+        }
+        n
+    }
+
+    /// The wall's reaction on the nodes that lie on it: a node closer than `contact` to the
+    /// true wall surface loses the component of its force `f` (membrane, repulsion and
+    /// external, all added before) along the wall normal that points into the wall; a force
+    /// that pulls it off the wall is kept whole. Returns the number of nodes whose force the
+    /// wall took a part of.
+    ///
+    /// A membrane pressed onto the wall puts its load on the wall, not into the fluid. Spread
+    /// into the fluid instead, the load of a node on the wall lands on the few fluid cells its
+    /// renormalised kernel keeps there (a quarter of the kernel at the bore's wall), where it
+    /// drives the fluid against the no-slip wall, and the node, which cannot move into the
+    /// wall, passes it on the next step again: on the paper's geometry a capsule of R0 = 8
+    /// held at the entry at F_m = 2e-4 with its volume held grew a fold there and became
+    /// unstable (docs/simulation.md, "The wall contact").
+    pub fn hold(&self, geom: &Geometry, x: &[[f64; 3]], f: &mut [[f64; 3]]) -> usize {
+        if self.contact <= 0.0 || geom.walls == Walls::Staircase {
+            return 0;
+        }
+        let mut n = 0;
+        for (p, f) in x.iter().zip(f.iter_mut()) {
+            let (d, normal) = geom.wall_distance(*p);
+            if d < self.contact {
+                // `normal` points from the wall into the fluid: fn < 0 presses into the wall.
+                let fnormal = f[0] * normal[0] + f[1] * normal[1] + f[2] * normal[2];
+                if fnormal < 0.0 {
+                    n += 1;
+                    for a in 0..3 {
+                        f[a] -= fnormal * normal[a];
+                    }
                 }
             }
         }

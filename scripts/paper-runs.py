@@ -3,7 +3,7 @@
 timeseries.csv thinned to every 1000 steps, its plots and the squeeze commit that ran it
 (commit.txt); then writes table.md over every run collected there (outcome, v_free, v_min,
 passage time, steps, volume drift at the end and the largest during the run, the volume
-control's time, commit).
+control's time, the wall contact's distance, commit).
 
 usage: scripts/paper-runs.py RUNS_DIR COMMIT [OUT]
 RUNS_DIR holds one folder per run, named after its config in examples/paper/, run by COMMIT;
@@ -53,19 +53,17 @@ for name in sorted(os.listdir(out)):
     f = c["fluid"]["body_force"][0]
     g = s["geometry"]
     fmt = lambda v, p="%.3e": "—" if v is None else p % v
-    # The volume control: off before physics version 4; absent there means the default.
-    t = c["container"].get("volume_control_time")
-    if t is None:
-        t = "off" if s.get("physics_version", 0) < 4 else "default"
-    elif t == 0:
-        t = "off"
-    else:
-        t = "%g" % t
+    # The volume control's time the run used (summaries before it existed: off), and the
+    # wall contact's distance (none before physics version 4).
+    t = s.get("volume_control_time", c["container"].get("volume_control_time")) or 0
+    t = "off" if t == 0 else "%.3g" % t
+    contact = c["container"].get("wall_contact") or 0
+    contact = "none" if contact == 0 else "%g" % contact
     rows.append(
         (
             f,
             r0,
-            "| %s | %d × %d × %d | %g | %.3f | %g | **%s** | %s | %s | %s | %d | %+.2f %% | %.2f %% | %s | %s |"
+            "| %s | %d × %d × %d | %g | %.3f | %g | **%s** | %s | %s | %s | %d | %+.2f %% | %.2f %% | %s | %s | %s |"
             % (
                 name,
                 g["nx"],
@@ -87,6 +85,7 @@ for name in sorted(os.listdir(out)):
                 100 * s["volume_drift"],
                 100 * s["max_volume_drift"],
                 t,
+                contact,
                 run_commit,
             ),
         )
@@ -101,8 +100,8 @@ with open(os.path.join(out, "table.md"), "w") as t:
         "`scripts/paper-runs.py RUNS_DIR COMMIT [OUT]`.\n\n"
     )
     t.write(
-        "| run | grid | R0 | d/R0 | F_m | outcome | v_free | v_min | passage time | steps | volume drift (end) | largest drift | volume control T | commit |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "| run | grid | R0 | d/R0 | F_m | outcome | v_free | v_min | passage time | steps | volume drift (end) | largest drift | volume control T | wall contact | commit |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     )
     for _, _, line in rows:
         t.write(line + "\n")

@@ -260,17 +260,17 @@ pub struct ContainerConfig {
 }
 
 /// The default volume-control time in units of the shortest one allowed: half again as slow
-/// as the stability bound (which the inflated capsule at rest holds down to a quarter of, at
-/// tau >= 0.75), and for the paper's capsules (R0 5.5 to 8.5 at tau = 1) 27 to 65 steps,
-/// short against any passage.
+/// as the stability bound (the inflated capsule at rest holds down to `R0 / c_s` at tau 0.75
+/// to 2, a third of the bound at tau = 0.75), and for the paper's capsules (R0 5.5 to 8.5 at
+/// tau = 1) 27 to 65 steps, short against any passage.
 pub const AUTO_VOLUME_CONTROL: f64 = 1.5;
 
 /// The shortest volume-control time allowed for a capsule of radius `r0` in a fluid of
 /// relaxation time `tau`: the longer of its acoustic time `R0 / c_s` and a tenth of its
 /// interior's viscous time `R0^2 / nu`. The control must be slower than the interior's
 /// pressure waves and than their damping; below about half this time an inflated capsule at
-/// rest rings up at tau = 0.6, and at tau >= 0.75 it stays stable down to a quarter of it
-/// (`crates/sim/tests/validation.rs` runs it at the minimum).
+/// rest rings up at tau = 0.6, and at tau 0.75 to 2 it stays stable down to `R0 / c_s`, a
+/// third of it at tau = 0.75 (`crates/sim/tests/validation.rs` runs it at the minimum).
 pub fn min_volume_control_time(r0: f64, tau: f64) -> f64 {
     let nu = (tau - 0.5) / 3.0;
     (r0 * 3f64.sqrt()).max(0.1 * r0 * r0 / nu)

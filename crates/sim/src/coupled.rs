@@ -1,7 +1,8 @@
 //! Coupled runs: a capsule carried by the fluid through the channel (explicit immersed boundary).
 //!
 //! One step, from the state at time t (node positions x, fluid populations):
-//! 1. membrane forces F(x) (plus the external force, if any);
+//! 1. membrane forces F(x), the volume control's pressure, the wall repulsion and the external
+//!    force, if any; then the wall contact takes the inward part of F at the nodes on the wall;
 //! 2. clear the force field where the previous step spread, spread F with the kernel;
 //! 3. one lattice Boltzmann step (Guo forcing picks the field up in the collision, and the
 //!    forced registers store the velocity u = (sum f c + F/2)/rho that the collision used);
